@@ -1,0 +1,21 @@
+"""dhm_posture: supported-posture prediction for digital human models in CAD workstations."""
+
+from dhm_posture.errors import (
+    AnthropometryError,
+    DhmPostureError,
+    ModelDefinitionError,
+    PostureError,
+    UnknownJoint,
+    UnknownName,
+    UnknownSegment,
+    UnknownSite,
+)
+from dhm_posture.model import Anthropometry, HumanModel, Posture
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "__version__", "HumanModel", "Posture", "Anthropometry",
+    "DhmPostureError", "ModelDefinitionError", "AnthropometryError", "PostureError",
+    "UnknownName", "UnknownSegment", "UnknownJoint", "UnknownSite",
+]
