@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import figure, machine, time_per_call  # noqa: E402
+from _common import figure, machine, time_per_call
 
-from dhm_posture import HumanModel  # noqa: E402
-from dhm_posture.model.functions import ManikinFunctions  # noqa: E402
-from dhm_posture.model.urdf import to_urdf  # noqa: E402
+from dhm_posture import HumanModel
+from dhm_posture.model.functions import ManikinFunctions
+from dhm_posture.model.urdf import to_urdf
 
 
 def main() -> None:

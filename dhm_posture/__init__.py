@@ -15,7 +15,16 @@ from dhm_posture.model import Anthropometry, HumanModel, Posture
 __version__ = "0.1.0"
 
 __all__ = [
-    "__version__", "HumanModel", "Posture", "Anthropometry",
-    "DhmPostureError", "ModelDefinitionError", "AnthropometryError", "PostureError",
-    "UnknownName", "UnknownSegment", "UnknownJoint", "UnknownSite",
+    "Anthropometry",
+    "AnthropometryError",
+    "DhmPostureError",
+    "HumanModel",
+    "ModelDefinitionError",
+    "Posture",
+    "PostureError",
+    "UnknownJoint",
+    "UnknownName",
+    "UnknownSegment",
+    "UnknownSite",
+    "__version__",
 ]

@@ -17,7 +17,7 @@ from dhm_posture.model.human import HumanModel
 from dhm_posture.model.report import format_summary, model_summary
 from dhm_posture.model.urdf import to_urdf
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 
 def _add_manikin_args(p: argparse.ArgumentParser) -> None:

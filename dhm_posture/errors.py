@@ -10,14 +10,14 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 __all__ = [
+    "AnthropometryError",
     "DhmPostureError",
     "ModelDefinitionError",
-    "AnthropometryError",
+    "PostureError",
+    "UnknownJoint",
     "UnknownName",
     "UnknownSegment",
-    "UnknownJoint",
     "UnknownSite",
-    "PostureError",
 ]
 
 

@@ -29,7 +29,7 @@ def main() -> None:
     posture = Posture.from_angles(model, {"r_shoulder_flexion": 90.0}, degrees=True, strict=True)
     tau = model.joint_torques(posture.q, root="r_foot",
                               site_wrenches={"r_grip": [0.0, 0.0, -9.81 * args.load_kg]})
-    lam, lam_joint, lam_overall = model.effort(tau)
+    lam, _lam_joint, lam_overall = model.effort(tau)
     print(model)
     for name in ("r_shoulder_flexion", "r_elbow_flexion", "lumbar_flexion", "r_ankle_dorsiflexion"):
         i = model.dof_index(name)

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import random_pose, random_posture
+
 from dhm_posture import HumanModel
 
 
-def _fd(fun, q: np.ndarray, h: float = 1e-6) -> np.ndarray:  # noqa: ANN001
+def _fd(fun, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
     cols = []
     for k in range(q.size):
         e = np.zeros_like(q)
@@ -26,9 +26,9 @@ def test_com_and_site_jacobians(male: HumanModel, root: str) -> None:
         q = random_posture(male, rng)
         T = random_pose(rng)
         J = np.asarray(f.com_jacobian(q, T))
-        assert np.abs(J - _fd(lambda x: f.com(x, T), q)).max() < 1e-8
+        assert np.abs(J - _fd(lambda x, T=T: f.com(x, T), q)).max() < 1e-8
         Js = np.asarray(f.site_position_jacobian(q, T))
-        fd = _fd(lambda x: np.asarray(f.sites(x, T))[:3, 3::4], q)
+        fd = _fd(lambda x, T=T: np.asarray(f.sites(x, T))[:3, 3::4], q)
         assert Js.shape == (3 * len(male.site_names), male.n_dof)
         assert np.abs(Js - fd).max() < 1e-8
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import random_posture
+
 from dhm_posture import HumanModel
 from dhm_posture.model.urdf import to_urdf
 
@@ -14,19 +14,19 @@ pin = pytest.importorskip("pinocchio")
 ROOTS = ["r_foot", "pelvis", "l_hand", "head"]
 
 
-def _pin_model(model: HumanModel, root: str):  # noqa: ANN202
+def _pin_model(model: HumanModel, root: str):
     pm = pin.buildModelFromXML(to_urdf(model, root=root))
     return pm, pm.createData()
 
 
-def _to_pin_q(model: HumanModel, pm, q: np.ndarray) -> np.ndarray:  # noqa: ANN001
+def _to_pin_q(model: HumanModel, pm, q: np.ndarray) -> np.ndarray:
     qp = np.zeros(pm.nq)
     for jid in range(1, pm.njoints):
         qp[pm.joints[jid].idx_q] = q[model.dof_index(pm.names[jid])]
     return qp
 
 
-def _from_pin_tau(model: HumanModel, pm, tau) -> np.ndarray:  # noqa: ANN001
+def _from_pin_tau(model: HumanModel, pm, tau) -> np.ndarray:
     return np.array([tau[pm.joints[pm.getJointId(n)].idx_v] for n in model.dof_names])
 
 

@@ -78,7 +78,7 @@ def test_neutral_stance_effort_is_small(male: HumanModel) -> None:
     sole = male.site_poses(q)["l_sole"][:3, 3]
     cop = np.array([male.center_of_mass(q)[0], sole[1], 0.0])
     W = male.wrench_matrix({"l_sole": np.concatenate([f, np.cross(cop - sole, f)])})
-    lam, lam_j, lam_o = (np.asarray(x) for x in male.functions("r_foot").effort(
+    lam, _lam_j, lam_o = (np.asarray(x) for x in male.functions("r_foot").effort(
         male.functions("r_foot").torques(q, T, W)))
     lam = lam.ravel()
     clav = [male.dof_index("r_sternoclavicular_elevation"), male.dof_index("l_sternoclavicular_elevation")]

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import random_pose, random_posture
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import random_pose, random_posture
 from dhm_posture import HumanModel
 from dhm_posture.model.tree import traverse
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import random_posture
+
 from dhm_posture import HumanModel
 from dhm_posture.cli import main
 from dhm_posture.model.urdf import to_urdf

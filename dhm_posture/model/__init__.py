@@ -7,6 +7,16 @@ from dhm_posture.model.skeleton import Dof, Joint, Segment, Site, Skeleton
 from dhm_posture.model.statics import GRAVITY
 
 __all__ = [
-    "Anthropometry", "SegmentParameters", "HumanModel", "Posture", "ManikinFunctions", "FastEvaluator",
-    "Dof", "Joint", "Segment", "Site", "Skeleton", "GRAVITY",
+    "GRAVITY",
+    "Anthropometry",
+    "Dof",
+    "FastEvaluator",
+    "HumanModel",
+    "Joint",
+    "ManikinFunctions",
+    "Posture",
+    "Segment",
+    "SegmentParameters",
+    "Site",
+    "Skeleton",
 ]

@@ -19,7 +19,7 @@ from scipy.stats import norm
 from dhm_posture.errors import AnthropometryError
 from dhm_posture.model._data import load_table
 
-__all__ = ["Sex", "SegmentParameters", "Anthropometry", "SEGMENT_TYPES", "LENGTH_KEYS"]
+__all__ = ["LENGTH_KEYS", "SEGMENT_TYPES", "Anthropometry", "SegmentParameters", "Sex"]
 
 Sex = Literal["male", "female"]
 

@@ -17,7 +17,7 @@ from dhm_posture.model.kinematics import forward_kinematics
 from dhm_posture.model.skeleton import Skeleton
 from dhm_posture.model.statics import GRAVITY, effort_expressions, static_loads
 
-__all__ = ["ManikinFunctions", "FastEvaluator", "jit_options"]
+__all__ = ["FastEvaluator", "ManikinFunctions", "jit_options"]
 
 
 def jit_options(jit: bool) -> dict[str, Any]:

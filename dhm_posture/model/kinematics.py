@@ -15,7 +15,7 @@ import numpy as np
 from dhm_posture.model.skeleton import Skeleton
 from dhm_posture.model.tree import Traversal, traverse
 
-__all__ = ["rotation_about", "joint_rotation", "KinematicExpressions", "forward_kinematics"]
+__all__ = ["KinematicExpressions", "forward_kinematics", "joint_rotation", "rotation_about"]
 
 
 def _skew(a: np.ndarray) -> np.ndarray:

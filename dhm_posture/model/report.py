@@ -9,7 +9,7 @@ import numpy as np
 
 from dhm_posture.model.human import HumanModel
 
-__all__ = ["model_summary", "format_summary"]
+__all__ = ["format_summary", "model_summary"]
 
 
 def model_summary(model: HumanModel) -> dict[str, Any]:

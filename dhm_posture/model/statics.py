@@ -23,7 +23,7 @@ import numpy as np
 from dhm_posture.model.kinematics import KinematicExpressions
 from dhm_posture.model.skeleton import Skeleton
 
-__all__ = ["GRAVITY", "StaticExpressions", "static_loads", "effort_expressions"]
+__all__ = ["GRAVITY", "StaticExpressions", "effort_expressions", "static_loads"]
 
 #: Gravity vector in the world frame [m/s^2] (Z up).
 GRAVITY = np.array([0.0, 0.0, -9.81])

@@ -19,7 +19,7 @@ import numpy as np
 from dhm_posture.model.human import HumanModel
 from dhm_posture.model.tree import traverse
 
-__all__ = ["to_urdf", "rotation_to_rpy"]
+__all__ = ["rotation_to_rpy", "to_urdf"]
 
 
 def rotation_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
