@@ -1,0 +1,282 @@
+"""Parametric support surfaces (Selvan & Sen 2023, sec. 2.2).
+
+A contact site on a surface is placed by surface parameters: ``(u, v)`` on a bounded planar
+region, ``(s, psi)`` (axial position, angle around the axis) on a cylinder. The site's frame has its
+z axis along the outward surface normal; the body's contact site must face it (E^z = -T^z).
+The rotation phi of the paper's site about the normal is left free: only position and normal
+are constrained for support contacts, which is the same as optimising phi without bounds.
+
+Surface geometry enters the optimisation problems as *parameters*, so a surface can be moved or
+resized without rebuilding a problem; only its kind and (for polygons) its number of edges are
+part of the problem structure.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from dhm_posture.errors import DhmPostureError
+
+__all__ = ["SurfaceError", "PlanarRegion", "Cylinder", "Surface"]
+
+
+class SurfaceError(DhmPostureError, ValueError):
+    """A support surface is malformed (zero area, non-convex polygon, bad axis, bad friction)."""
+
+
+def _vec(name: str, v: object, n: int = 3) -> np.ndarray:
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.size != n or not np.all(np.isfinite(a)):
+        raise SurfaceError(f"{name} must be {n} finite numbers, got {v!r}")
+    return a
+
+
+def _unit(name: str, v: object) -> np.ndarray:
+    a = _vec(name, v)
+    n = np.linalg.norm(a)
+    if n < 1e-9:
+        raise SurfaceError(f"{name} must be a non-zero vector")
+    return a / n
+
+
+def _check_mu(mu: float) -> float:
+    m = float(mu)
+    if not math.isfinite(m) or m < 0:
+        raise SurfaceError(f"mu={mu!r}: the friction coefficient must be finite and >= 0")
+    return m
+
+
+@dataclass(frozen=True)
+class PlanarRegion:
+    """A bounded planar support region.
+
+    Points are ``origin + u * x_axis + v * y_axis``; the region is the convex polygon ``polygon``
+    in (u, v) [m] (counter-clockwise seen from the normal side). Use :meth:`rectangle` for a
+    rectangle.
+
+    Attributes:
+        name: surface name (reported in results).
+        origin: a point of the plane [m].
+        normal: outward unit normal (the side the body is on).
+        x_axis: in-plane unit axis of u (orthogonalised against the normal).
+        polygon: (n, 2) convex polygon vertices in (u, v) [m].
+        mu: friction coefficient of contacts on this surface.
+    """
+
+    name: str
+    origin: np.ndarray
+    normal: np.ndarray
+    x_axis: np.ndarray
+    polygon: np.ndarray
+    mu: float = 0.5
+    kind: Literal["plane"] = field(default="plane", init=False)
+
+    def __post_init__(self) -> None:
+        o = _vec(f"surface {self.name!r} origin", self.origin)
+        n = _unit(f"surface {self.name!r} normal", self.normal)
+        x = _vec(f"surface {self.name!r} x_axis", self.x_axis)
+        x = x - n * float(n @ x)
+        if np.linalg.norm(x) < 1e-9:
+            raise SurfaceError(f"surface {self.name!r}: x_axis must not be parallel to the normal")
+        x = x / np.linalg.norm(x)
+        poly = np.asarray(self.polygon, dtype=float)
+        if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3 or not np.all(np.isfinite(poly)):
+            raise SurfaceError(f"surface {self.name!r}: polygon must be (n >= 3, 2) finite (u, v) vertices")
+        area = 0.5 * float(np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1]))
+        if abs(area) < 1e-8:
+            raise SurfaceError(f"surface {self.name!r}: the region has zero area; give a polygon or "
+                               "rectangle with a positive area [m^2]")
+        if area < 0:
+            poly = poly[::-1].copy()
+        e = np.roll(poly, -1, axis=0) - poly
+        cross = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
+        if np.any(cross < -1e-12):
+            raise SurfaceError(f"surface {self.name!r}: polygon is not convex; split it into convex regions")
+        for a in (o, n, x, poly):
+            a.setflags(write=False)
+        object.__setattr__(self, "origin", o)
+        object.__setattr__(self, "normal", n)
+        object.__setattr__(self, "x_axis", x)
+        object.__setattr__(self, "polygon", poly)
+        object.__setattr__(self, "mu", _check_mu(self.mu))
+
+    @classmethod
+    def rectangle(cls, name: str, center: object, normal: object, x_axis: object, size: tuple[float, float],
+                  *, mu: float = 0.5) -> PlanarRegion:
+        """Rectangle of ``size = (length along x_axis, width)`` [m] centred on ``center``."""
+        lx, ly = (float(s) for s in size)
+        if not (lx > 0 and ly > 0 and math.isfinite(lx) and math.isfinite(ly)):
+            raise SurfaceError(f"surface {name!r}: size={size!r} must be two positive lengths [m] "
+                               "(a zero-area region cannot carry a contact)")
+        poly = np.array([[-lx / 2, -ly / 2], [lx / 2, -ly / 2], [lx / 2, ly / 2], [-lx / 2, ly / 2]])
+        return cls(name, np.asarray(center, float), np.asarray(normal, float), np.asarray(x_axis, float), poly, mu)
+
+    @property
+    def y_axis(self) -> np.ndarray:
+        """In-plane axis of v (normal x x_axis)."""
+        return np.cross(self.normal, self.x_axis)
+
+    @property
+    def n_params(self) -> int:
+        """Number of contact parameters (u, v)."""
+        return 2
+
+    def halfplanes(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, b)`` with the region = {(u, v): A @ [u, v] <= b} (rows are outward edge normals)."""
+        p = self.polygon
+        e = np.roll(p, -1, axis=0) - p
+        nrm = np.column_stack([e[:, 1], -e[:, 0]])
+        nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+        return nrm, np.sum(nrm * p, axis=1)
+
+    def param_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Box bounds of (u, v): the polygon's bounding box."""
+        return self.polygon.min(axis=0), self.polygon.max(axis=0)
+
+    def param_center(self) -> np.ndarray:
+        """(u, v) of the polygon's vertex mean (a point inside a convex polygon)."""
+        return self.polygon.mean(axis=0)
+
+    def geometry_vector(self) -> np.ndarray:
+        """The numbers the optimisation problem takes as parameters: origin, x axis, normal,
+        then the half-planes (A row-wise, b)."""
+        A, b = self.halfplanes()
+        return np.concatenate([self.origin, self.x_axis, self.normal, A.ravel(), b])
+
+    def n_geometry(self) -> int:
+        """Length of :meth:`geometry_vector`."""
+        return 9 + 3 * self.polygon.shape[0]
+
+    def structure_key(self) -> tuple[str, int]:
+        """What fixes the problem structure: the kind and the number of edges."""
+        return ("plane", int(self.polygon.shape[0]))
+
+    @staticmethod
+    def symbolic_frame(geom: ca.SX | ca.MX, params: ca.SX | ca.MX, n_edges: int):  # noqa: ANN205
+        """Target origin, rotation (columns x, y, z) and the region constraints ``A p - b <= 0``."""
+        o, x, n = geom[0:3], geom[3:6], geom[6:9]
+        y = ca.cross(n, x)
+        A = ca.reshape(geom[9: 9 + 2 * n_edges], 2, n_edges).T
+        b = geom[9 + 2 * n_edges: 9 + 3 * n_edges]
+        u, v = params[0], params[1]
+        origin = o + u * x + v * y
+        return origin, ca.horzcat(x, y, n), ca.mtimes(A, params[0:2]) - b
+
+    def frame(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric target origin and rotation for parameters (u, v)."""
+        u, v = float(params[0]), float(params[1])
+        return (self.origin + u * self.x_axis + v * self.y_axis,
+                np.column_stack([self.x_axis, self.y_axis, self.normal]))
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A cylindrical support (rail, bar, tube) of radius ``radius`` around the axis p1 -> p2.
+
+    Contact parameters are ``s`` (axial distance from p1, [m]) and ``psi`` (angle around the axis
+    [rad], 0 along ``ref`` — the component of world +z orthogonal to the axis, or world +x for a
+    vertical cylinder). The outward normal at (s, psi) is radial.
+
+    Attributes:
+        name: surface name.
+        p1, p2: axis end points [m].
+        radius: [m].
+        mu: friction coefficient.
+        psi_range: allowed angle range [rad] (default: all around).
+    """
+
+    name: str
+    p1: np.ndarray
+    p2: np.ndarray
+    radius: float
+    mu: float = 0.5
+    psi_range: tuple[float, float] = (-math.pi, math.pi)
+    kind: Literal["cylinder"] = field(default="cylinder", init=False)
+
+    def __post_init__(self) -> None:
+        p1 = _vec(f"cylinder {self.name!r} p1", self.p1)
+        p2 = _vec(f"cylinder {self.name!r} p2", self.p2)
+        if np.linalg.norm(p2 - p1) < 1e-6:
+            raise SurfaceError(f"cylinder {self.name!r}: p1 and p2 coincide; the axis needs a length > 0")
+        r = float(self.radius)
+        if not (math.isfinite(r) and r > 0):
+            raise SurfaceError(f"cylinder {self.name!r}: radius={self.radius!r} must be > 0 [m]")
+        lo, hi = (float(a) for a in self.psi_range)
+        if not lo < hi:
+            raise SurfaceError(f"cylinder {self.name!r}: psi_range must be (low, high) with low < high [rad]")
+        for a in (p1, p2):
+            a.setflags(write=False)
+        object.__setattr__(self, "p1", p1)
+        object.__setattr__(self, "p2", p2)
+        object.__setattr__(self, "radius", r)
+        object.__setattr__(self, "mu", _check_mu(self.mu))
+        object.__setattr__(self, "psi_range", (lo, hi))
+
+    @property
+    def axis(self) -> np.ndarray:
+        """Unit axis p1 -> p2."""
+        d = self.p2 - self.p1
+        return d / np.linalg.norm(d)
+
+    @property
+    def length(self) -> float:
+        """Axis length [m]."""
+        return float(np.linalg.norm(self.p2 - self.p1))
+
+    def reference(self) -> np.ndarray:
+        """Unit radial direction of psi = 0."""
+        a = self.axis
+        up = np.array([0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        r = up - a * float(a @ up)
+        return r / np.linalg.norm(r)
+
+    @property
+    def n_params(self) -> int:
+        """Number of contact parameters (s, psi)."""
+        return 2
+
+    def param_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of (s, psi)."""
+        return np.array([0.0, self.psi_range[0]]), np.array([self.length, self.psi_range[1]])
+
+    def param_center(self) -> np.ndarray:
+        """Mid-axis, middle of the psi range."""
+        return np.array([0.5 * self.length, 0.5 * (self.psi_range[0] + self.psi_range[1])])
+
+    def geometry_vector(self) -> np.ndarray:
+        """Parameters of the problem: p1, axis, reference direction, radius."""
+        return np.concatenate([self.p1, self.axis, self.reference(), [self.radius]])
+
+    def n_geometry(self) -> int:
+        """Length of :meth:`geometry_vector`."""
+        return 10
+
+    def structure_key(self) -> tuple[str, int]:
+        """Kind (all cylinders share one structure)."""
+        return ("cylinder", 0)
+
+    @staticmethod
+    def symbolic_frame(geom: ca.SX | ca.MX, params: ca.SX | ca.MX, n_edges: int = 0):  # noqa: ANN205, ARG004
+        """Target origin, rotation (x = axis, z = radial normal) and no extra region constraints."""
+        p1, a, e1, r = geom[0:3], geom[3:6], geom[6:9], geom[9]
+        e2 = ca.cross(a, e1)
+        s, psi = params[0], params[1]
+        nrm = ca.cos(psi) * e1 + ca.sin(psi) * e2
+        origin = p1 + s * a + r * nrm
+        return origin, ca.horzcat(a, ca.cross(nrm, a), nrm), ca.SX(0, 1) if isinstance(geom, ca.SX) else ca.MX(0, 1)
+
+    def frame(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric target origin and rotation for parameters (s, psi)."""
+        s, psi = float(params[0]), float(params[1])
+        a, e1 = self.axis, self.reference()
+        e2 = np.cross(a, e1)
+        nrm = math.cos(psi) * e1 + math.sin(psi) * e2
+        return self.p1 + s * a + self.radius * nrm, np.column_stack([a, np.cross(nrm, a), nrm])
+
+
+Surface = PlanarRegion | Cylinder

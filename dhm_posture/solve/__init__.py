@@ -1,0 +1,8 @@
+"""The three-stage supported-posture solver (IK -> stability -> effort)."""
+
+from dhm_posture.solve.pipeline import PosturePredictor, predict_posture, root_pose
+from dhm_posture.solve.result import ContactResult, PostureResult, StageResult
+from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Target, Task, TaskDefinitionError, Weights
+
+__all__ = ["predict_posture", "PosturePredictor", "root_pose", "PostureResult", "StageResult", "ContactResult",
+           "Task", "Target", "SupportContact", "Stance", "SolverOptions", "Weights", "TaskDefinitionError"]

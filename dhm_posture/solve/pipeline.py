@@ -1,0 +1,447 @@
+"""The three-stage pipeline: IK -> stability -> effort, warm-starting each stage from the last.
+
+``predict_posture`` is the entry point. Problems are cached per structure on a
+:class:`PosturePredictor` (one per manikin is kept by :func:`predict_posture` itself), so solving
+the same kind of task again with other numbers does not rebuild anything.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from dhm_posture.contact.forces import force_bounds, force_initial
+from dhm_posture.contact.surfaces import Cylinder, PlanarRegion
+from dhm_posture.errors import PostureError
+from dhm_posture.model.human import HumanModel
+from dhm_posture.solve.problem import PostureProblem, StageSolution, structure_key
+from dhm_posture.solve.result import ContactResult, PostureResult, StageResult
+from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task, TaskDefinitionError
+from dhm_posture.stability import (
+    ContactPatch,
+    contact_wrench_margin,
+    convex_hull_2d,
+    functional_stability_region,
+    signed_distance,
+    sole_corners_local,
+    zmp_on_floor,
+)
+
+__all__ = ["PosturePredictor", "predict_posture", "root_pose"]
+
+_G = 9.81
+_STARTS: tuple[dict[str, float], ...] = (
+    {},
+    {"lumbar_flexion": 15, "thoracic_flexion": 10, "r_shoulder_flexion": 45, "l_shoulder_flexion": 45,
+     "r_elbow_flexion": 30, "l_elbow_flexion": 30, "r_hip_flexion": 10, "l_hip_flexion": 10,
+     "r_knee_flexion": 15, "l_knee_flexion": 15, "r_ankle_dorsiflexion": 5, "l_ankle_dorsiflexion": 5},
+    {"lumbar_flexion": 30, "thoracic_flexion": 20, "r_shoulder_flexion": 90, "l_shoulder_flexion": 60,
+     "r_elbow_flexion": 10, "l_elbow_flexion": 45, "r_hip_flexion": 30, "l_hip_flexion": 30,
+     "r_knee_flexion": 30, "l_knee_flexion": 30, "r_ankle_dorsiflexion": 10, "l_ankle_dorsiflexion": 10},
+    {"r_shoulder_flexion": 120, "l_shoulder_flexion": 120, "r_shoulder_abduction": 20,
+     "l_shoulder_abduction": 20, "lumbar_rotation": 10},
+)
+
+
+def root_pose(model: HumanModel, stance: Stance) -> np.ndarray:
+    """World pose of the stance's root foot: the neutral stance moved by ``position``/``yaw``/floor."""
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    place = np.array([[c, -s, 0, stance.position[0]], [s, c, 0, stance.position[1]],
+                      [0, 0, 1, stance.floor_height], [0, 0, 0, 1.0]])
+    return place @ model.neutral_root_pose(stance.root)
+
+
+def _orthonormal(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(z, a)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(z, e1)
+
+
+class PosturePredictor:
+    """Solves posture tasks for one manikin, caching the built problems by structure."""
+
+    def __init__(self, model: HumanModel) -> None:
+        self.model = model
+        self._problems: dict[tuple, PostureProblem] = {}
+        self._last_x: dict[tuple, np.ndarray] = {}
+
+    def problem(self, stance: Stance, task: Task | None, supports: tuple[SupportContact, ...],
+                options: SolverOptions) -> PostureProblem:
+        """The (cached) problem of this structure."""
+        key = structure_key(self.model, stance, task, supports, options)
+        if key not in self._problems:
+            self._problems[key] = PostureProblem(self.model, stance, task, supports, options)
+        return self._problems[key]
+
+    # ------------------------------------------------------------------ inputs
+    def _all_supports(self, stance: Stance, supports: Sequence[SupportContact]) -> tuple[SupportContact, ...]:
+        m = self.model
+        sites = [c.site for c in supports]
+        if len(set(sites)) != len(sites):
+            raise TaskDefinitionError(f"supports: each body site can take one support; got {sites}")
+        if f"{stance.root_foot}_sole" in sites:
+            raise TaskDefinitionError(f"supports: {stance.root_foot}_sole is the root (primary support)")
+        out = list(supports)
+        if stance.both_feet:
+            other = f"{stance.other_foot}_sole"
+            if other in sites:
+                raise TaskDefinitionError(f"supports: {other} stands on the floor in a both-feet stance; "
+                                          "use Stance(both_feet=False) to put that foot elsewhere")
+            T = root_pose(m, stance)
+            sole_root = m.site_poses(np.zeros(m.n_dof), root=stance.root, T_root=T)[other]
+            floor = PlanarRegion.rectangle("floor", sole_root[:3, 3], [0, 0, 1],
+                                           [math.cos(stance.yaw), math.sin(stance.yaw), 0],
+                                           stance.free_foot_region, mu=stance.mu)
+            out.insert(0, SupportContact(other, floor, area_contact=True))
+        return tuple(out)
+
+    def _params(self, prob: PostureProblem, stance: Stance, task: Task | None,
+                supports: tuple[SupportContact, ...], options: SolverOptions, lambda_max: float) -> np.ndarray:
+        P = prob.P
+        p = np.zeros(prob.n_p)
+        p[P["T_root"]] = root_pose(self.model, stance).ravel(order="F")
+        p[P["floor_h"]] = stance.floor_height
+        p[P["mu_floor"]] = stance.mu
+        p[P["fsr"]] = stance.fsr_factor
+        p[P["lambda_max"]] = lambda_max
+        w = options.weights
+        p[P["weights"]] = [w.w1, w.w2, w.w3, w.w4, w.w5, w.w6, w.w7, w.w8, w.w_reg]
+        if task is not None:
+            p[P["t_pos"]] = task.target.position
+            if task.target.z_axis is not None:
+                p[P["t_z"]] = np.concatenate([task.target.z_axis, *_orthonormal(task.target.z_axis)])
+            if task.target.x_axis is not None:
+                p[P["t_x"]] = np.concatenate([task.target.x_axis, *_orthonormal(task.target.x_axis)])
+            p[P["t_wrench"]] = np.concatenate([task.force, task.moment])
+        for i, c in enumerate(supports):
+            p[P[f"geom{i}"]] = c.surface.geometry_vector()
+            p[P[f"mu{i}"]] = c.friction
+        return p
+
+    def _bounds(self, prob: PostureProblem, supports: tuple[SupportContact, ...],
+                rom: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        m, X = self.model, prob.X
+        lb, ub = np.full(prob.n_x, -np.inf), np.full(prob.n_x, np.inf)
+        lb[X["q"]], ub[X["q"]] = (m.lower, m.upper) if rom else (np.full(m.n_dof, -math.pi), np.full(m.n_dof, math.pi))
+        for i, c in enumerate(supports):
+            lb[X[f"p{i}"]], ub[X[f"p{i}"]] = c.surface.param_bounds()
+            flb, fub = force_bounds(prob.force_model, c.max_force)
+            lb[X[f"f{i}"]], ub[X[f"f{i}"]] = flb, fub
+            if c.area_contact:
+                sl = sole_corners_local(m, c.site[0])
+                half_l = 0.5 * (sl[1, 0] - sl[0, 0])
+                half_b = 0.5 * (sl[2, 1] - sl[1, 1])
+                lb[X[f"cop{i}"]], ub[X[f"cop{i}"]] = [-half_l, -half_b], [half_l, half_b]
+        if "w" in X:
+            lb[X["w"]], ub[X["w"]] = 0.0, 1.0
+            lb[X["e"]], ub[X["e"]] = 0.0, 0.0
+        lb[X["s"]], ub[X["s"]] = 0.0, 0.0
+        return lb, ub
+
+    def _initial(self, prob: PostureProblem, stance: Stance, supports: tuple[SupportContact, ...],
+                 q0: np.ndarray) -> np.ndarray:
+        m, X = self.model, prob.X
+        x = np.zeros(prob.n_x)
+        x[X["q"]] = q0
+        T = root_pose(m, stance)
+        sites = m.site_poses(q0, root=stance.root, T_root=T)
+        bw = m.total_mass * _G
+        for i, c in enumerate(supports):
+            if c.initial is not None:
+                x[X[f"p{i}"]] = c.initial
+            else:
+                x[X[f"p{i}"]] = _project(c.surface, sites[c.site][:3, 3])
+            share = 0.5 * bw if c.area_contact else 0.05 * bw
+            x[X[f"f{i}"]] = force_initial(prob.force_model, min(share, c.max_force))
+        if "w" in X:
+            x[X["w"]] = 1.0 / 8
+        return x
+
+    # ------------------------------------------------------------------ solve
+    def predict(self, task: Task | None = None, *, stance: Stance | None = None,
+                supports: Sequence[SupportContact] = (), options: SolverOptions | None = None,
+                initial: np.ndarray | None = None) -> PostureResult:
+        """Predict a posture; see :func:`predict_posture`."""
+        t_start = time.perf_counter()
+        m = self.model
+        stance = stance or Stance()
+        options = options or SolverOptions()
+        if task is not None and not isinstance(task, Task):
+            raise TaskDefinitionError(f"task must be a Task or None, got {type(task).__name__}")
+        if task is not None:
+            m.site(task.end_effector)
+        for c in supports:
+            if not isinstance(c, SupportContact):
+                raise TaskDefinitionError(f"supports must be SupportContact objects, got {type(c).__name__}")
+            m.site(c.site)
+        sup = self._all_supports(stance, supports)
+        prob = self.problem(stance, task, sup, options)
+        p = self._params(prob, stance, task, sup, options, options.lambda_max)
+        lbx, ubx = self._bounds(prob, sup)
+        X = prob.X
+        starts: list[np.ndarray] = []
+        if initial is not None:
+            starts.append(m.check_q(initial, field_name="initial"))
+        key = prob.key
+        if key in self._last_x:
+            starts.append(self._last_x[key][X["q"]])
+        for preset in _STARTS:
+            q = np.zeros(m.n_dof)
+            for name, deg in preset.items():
+                q[m.dof_index(name)] = math.radians(deg)
+            starts.append(np.clip(q, m.lower, m.upper))
+        starts = starts[: max(options.starts, 1 + (initial is not None))]
+        stages: list[StageResult] = []
+        tol_p, tol_a = options.position_tol, math.radians(options.angle_tol_deg)
+
+        def record(s: StageSolution, start: int, ok: bool) -> None:
+            stages.append(StageResult(s.stage, start, ok, s.return_status, s.iterations, s.wall_time,
+                                      s.objective, s.max_violation))
+
+        # ---- stage 1: inverse kinematics (forces fixed by bounds)
+        best1 = None
+        for k, q0 in enumerate(starts):
+            x0 = self._initial(prob, stance, sup, q0)
+            lb1, ub1 = lbx.copy(), ubx.copy()
+            fixed = np.ones(prob.n_x, bool)
+            fixed[X["q"]] = False
+            for i in range(len(sup)):
+                fixed[X[f"p{i}"]] = False
+            lb1[fixed], ub1[fixed] = x0[fixed], x0[fixed]
+            s1 = prob.solve_stage("ik", x0, p, lb1, ub1)
+            err_p, err_a = self._kin_errors(prob, s1.x, p, task, sup)
+            ok = err_p <= tol_p and err_a <= tol_a and s1.max_violation <= 1e-6
+            record(s1, k, ok)
+            if best1 is None or (err_p + err_a) < best1[1]:
+                best1 = (s1, err_p + err_a, k)
+            if ok:
+                break
+        else:
+            s1 = best1[0]  # type: ignore[index]
+            err_p, err_a = self._kin_errors(prob, s1.x, p, task, sup)
+            lbw, ubw = self._bounds(prob, sup, rom=False)
+            x0 = s1.x.copy()
+            lbw[fixed], ubw[fixed] = x0[fixed], x0[fixed]
+            sw = prob.solve_stage("ik", x0, p, lbw, ubw)
+            ep, ea = self._kin_errors(prob, sw.x, p, task, sup)
+            code = "rom" if (ep <= tol_p and ea <= tol_a) else "unreachable"
+            why = (f"{code}: the targets cannot be reached (position error {1000 * err_p:.1f} mm, axis error "
+                   f"{math.degrees(err_a):.2f} deg after {len(starts)} starting postures)")
+            if code == "rom":
+                why += "; they could be reached only outside the joints' ranges of motion"
+            return self._result(prob, s1.x, p, task, sup, stance, options, "infeasible", why, code, stages,
+                                t_start)
+        # ---- stage 2: stability (slacks free)
+        lb2, ub2 = lbx.copy(), ubx.copy()
+        ub2[X["s"]] = np.inf
+        if "e" in X:
+            lb2[X["e"]], ub2[X["e"]] = -np.inf, np.inf
+        s2 = prob.solve_stage("stability", s1.x, p, lb2, ub2)
+        x2 = s2.x.copy()
+        x2[X["s"]] = 0.0
+        if "e" in X:
+            x2[X["e"]] = 0.0
+        ev2 = prob.evaluate(s2.x, p)
+        worst = float(np.max(ev2["stab_in"]))
+        if "e" in X:
+            worst = max(worst, float(np.max(np.abs(s2.x[X["e"]]))))
+        stable = s2.max_violation <= 1e-6 and worst <= 1e-5
+        record(s2, best1[2], stable)  # type: ignore[index]
+        if not stable:
+            return self._result(prob, s2.x, p, task, sup, stance, options, "infeasible",
+                                "unstable: no posture meeting the targets keeps the ZMP inside the functional "
+                                "stability region with the ground reaction inside the friction cone",
+                                "unstable", stages, t_start)
+        # ---- stage 3: effort
+        s3 = prob.solve_stage("effort", x2, p, lbx, ubx)
+        ok3 = s3.success and s3.max_violation <= 1e-6
+        record(s3, best1[2], ok3)  # type: ignore[index]
+        if not ok3:
+            p_relaxed = self._params(prob, stance, task, sup, options, 1e3)
+            s3r = prob.solve_stage("effort", x2, p_relaxed, lbx, ubx)
+            if s3r.success and s3r.max_violation <= 1e-6:
+                lam = prob.evaluate(s3r.x, p_relaxed)["lambda_dof"].ravel()
+                worst = int(np.argmax(lam))
+                return self._result(prob, s3r.x, p_relaxed, task, sup, stance, options, "infeasible",
+                                    f"over-strength: the best stable posture needs {lam[worst]:.2f} x the "
+                                    f"strength of {m.dof_names[worst]} (limit {options.lambda_max:g})",
+                                    "over-strength", stages, t_start)
+            return self._result(prob, s3.x, p, task, sup, stance, options, "infeasible",
+                                f"solver: the effort stage failed ({s3.return_status})", "solver", stages, t_start)
+        self._last_x[key] = s3.x
+        return self._result(prob, s3.x, p, task, sup, stance, options, "feasible", "", "", stages, t_start)
+
+    # ------------------------------------------------------------------ evaluation
+    def _kin_errors(self, prob: PostureProblem, x: np.ndarray, p: np.ndarray, task: Task | None,
+                    supports: tuple[SupportContact, ...]) -> tuple[float, float]:
+        m = self.model
+        T = np.asarray(prob.evaluate(x, p)["T_sites"])
+        names = m.site_names
+
+        def pose(name: str) -> tuple[np.ndarray, np.ndarray]:
+            k = names.index(name)
+            return T[:3, 4 * k + 3], T[:3, 4 * k: 4 * k + 3]
+
+        err_p = err_a = 0.0
+        if task is not None:
+            o, R = pose(task.end_effector)
+            err_p = max(err_p, float(np.linalg.norm(o - task.target.position)))
+            if task.target.z_axis is not None:
+                err_a = max(err_a, _angle(R[:, 2], task.target.z_axis))
+            if task.target.x_axis is not None:
+                err_a = max(err_a, _angle(R[:, 0], task.target.x_axis))
+        for i, c in enumerate(supports):
+            o, R = pose(c.site)
+            ot, Rt = c.surface.frame(x[prob.X[f"p{i}"]])
+            err_p = max(err_p, float(np.linalg.norm(o - ot)))
+            err_a = max(err_a, _angle(R[:, 2], -Rt[:, 2]))
+        return err_p, err_a
+
+    def _result(self, prob: PostureProblem, x: np.ndarray, p: np.ndarray, task: Task | None,
+                sup: tuple[SupportContact, ...], stance: Stance, options: SolverOptions, status: str,
+                reason: str, code: str, stages: list[StageResult], t_start: float) -> PostureResult:
+        m = self.model
+        ev = prob.evaluate(x, p)
+        q = x[prob.X["q"]]
+        bw = m.total_mass * _G
+        Tseg = ev["T_segments"]
+        frames = {n: Tseg[:, 4 * k: 4 * k + 4].tolist() for k, n in enumerate(m.segment_names)}
+        contacts = []
+        patches = []
+        for i, c in enumerate(sup):
+            f = ev[f"srf{i}"].ravel()
+            pos = ev[f"cop{i}"].ravel()
+            params = x[prob.X[f"p{i}"]]
+            _, Rt = c.surface.frame(params)
+            n = Rt[:, 2]
+            fn = float(f @ n)
+            ft = float(np.linalg.norm(f - fn * n))
+            contacts.append(ContactResult(c.site, c.surface.name, params.tolist(), pos.tolist(), n.tolist(),
+                                          f.tolist(), fn, ft, math.degrees(math.atan2(ft, max(fn, 1e-12))),
+                                          c.friction))
+            if c.area_contact:
+                Tf = Tseg[:, 4 * m.segment_index(c.site[0] + "_foot"):][:, :4]
+                verts = (Tf[:3, :3] @ sole_corners_local(m, c.site[0]).T).T + Tf[:3, 3]
+            else:
+                verts = pos[None, :]
+            patches.append(ContactPatch(c.site, verts, n, c.friction))
+        # floor reaction, ZMP, BOS/FSR
+        F = ev["floor_force"].ravel()
+        M0 = ev["floor_moment"].ravel()
+        p0 = ev["floor_point"].ravel()
+        zmp = zmp_on_floor(F, M0, p0)
+        free_moment = float(M0[2] - np.cross(zmp - p0, F)[2]) if np.all(np.isfinite(zmp)) else float("nan")
+        Troot = np.asarray(root_pose(m, stance))
+        root_corners = (Troot[:3, :3] @ sole_corners_local(m, stance.root_foot).T).T + Troot[:3, 3]
+        corners = [root_corners]
+        if stance.both_feet:
+            Tf = Tseg[:, 4 * m.segment_index(stance.other_foot + "_foot"):][:, :4]
+            corners.append((Tf[:3, :3] @ sole_corners_local(m, stance.other_foot).T).T + Tf[:3, 3])
+        allc = np.vstack(corners)
+        bos = convex_hull_2d(allc)
+        fsr = functional_stability_region(allc, stance.fsr_factor)
+        margin = -signed_distance(zmp, fsr) if np.all(np.isfinite(zmp)) else float("nan")
+        # wrench-cone verification: what contacts must supply = -(gravity + task loads)
+        com = ev["com"].ravel()
+        grav = np.concatenate([[0, 0, -bw], np.cross(com, [0, 0, -bw])])
+        task_w = np.zeros(6)
+        if task is not None:
+            so = np.asarray(ev["T_sites"])[:3, 4 * m.site_index(task.end_effector) + 3]
+            task_w = np.concatenate([-task.force, -task.moment + np.cross(so, -task.force)])
+        root_patch = ContactPatch(stance.root, root_corners, np.array([0.0, 0, 1]), stance.mu)
+        eq_margin = contact_wrench_margin([root_patch, *patches], -(grav + task_w), bw)
+        # equilibrium residual: gravity + task + SRFs + floor reaction at the ZMP with its free moment
+        total = grav + task_w
+        for cr in contacts:
+            if cr.site.endswith("_sole") and stance.both_feet and cr.site[0] == stance.other_foot:
+                continue  # counted in the floor reaction
+            fv = np.asarray(cr.force)
+            total = total + np.concatenate([fv, np.cross(cr.position, fv)])
+        if np.all(np.isfinite(zmp)):
+            total = total + np.concatenate([F, np.cross(zmp, F) + [0, 0, free_moment]])
+        residual = float(np.max(np.abs(total)) / bw)
+        # task errors
+        ep = ea = float("nan")
+        if task is not None:
+            Ts = np.asarray(ev["T_sites"])
+            k = m.site_index(task.end_effector)
+            ep = float(np.linalg.norm(Ts[:3, 4 * k + 3] - task.target.position))
+            ea = 0.0
+            if task.target.z_axis is not None:
+                ea = max(ea, math.degrees(_angle(Ts[:3, 4 * k + 2], task.target.z_axis)))
+            if task.target.x_axis is not None:
+                ea = max(ea, math.degrees(_angle(Ts[:3, 4 * k], task.target.x_axis)))
+        tau = ev["tau"].ravel()
+        lam = ev["lambda_dof"].ravel()
+        lamj = ev["lambda_joint"].ravel()
+        a = m.anthropometry
+        return PostureResult(
+            status=status, reason=reason, reason_code=code,  # type: ignore[arg-type]
+            joint_angles={n: float(v) for n, v in zip(m.dof_names, q, strict=True)},
+            segment_frames=frames, root=stance.root, contacts=contacts,
+            ground_reaction_force=F.tolist(), ground_reaction_free_moment=free_moment,
+            zmp=zmp.tolist(), com=com.tolist(), base_of_support=bos.tolist(), fsr=fsr.tolist(),
+            fsr_margin_m=margin, equilibrium_margin=eq_margin, equilibrium_residual=residual,
+            torques={n: float(v) for n, v in zip(m.dof_names, tau, strict=True)},
+            lambda_dof={n: float(v) for n, v in zip(m.dof_names, lam, strict=True)},
+            lambda_joint={n: float(v) for n, v in zip(m.joint_names, lamj, strict=True)},
+            lambda_overall=float(ev["lambda_overall"].ravel()[0]),
+            task_position_error_m=ep, task_angle_error_deg=ea, stages=stages,
+            solve_time_s=time.perf_counter() - t_start, backend=options.backend, force_model=options.force_model,
+            manikin={"sex": a.sex, "stature_m": a.stature, "mass_kg": a.mass, "source": a.source},
+        )
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    c = float(np.clip(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0))
+    return math.acos(c)
+
+
+def _project(surface: PlanarRegion | Cylinder, point: np.ndarray) -> np.ndarray:
+    lo, hi = surface.param_bounds()
+    if isinstance(surface, PlanarRegion):
+        d = point - surface.origin
+        uv = np.array([d @ surface.x_axis, d @ surface.y_axis])
+        # pull towards the centre so the start is strictly inside a convex polygon
+        c = surface.param_center()
+        return np.clip(c + 0.9 * (np.clip(uv, lo, hi) - c), lo, hi)
+    d = point - surface.p1
+    s = float(np.clip(d @ surface.axis, lo[0], hi[0]))
+    r = d - surface.axis * (d @ surface.axis)
+    e1 = surface.reference()
+    e2 = np.cross(surface.axis, e1)
+    psi = math.atan2(float(r @ e2), float(r @ e1)) if np.linalg.norm(r) > 1e-9 else 0.0
+    return np.array([s, float(np.clip(psi, lo[1], hi[1]))])
+
+
+def predict_posture(model: HumanModel, task: Task | None = None, *, stance: Stance | None = None,
+                    supports: Sequence[SupportContact] = (), options: SolverOptions | None = None,
+                    initial: np.ndarray | None = None, predictor: PosturePredictor | None = None) -> PostureResult:
+    """Predict a feasible static posture (Selvan & Sen 2023, sec. 2).
+
+    Args:
+        model: the manikin.
+        task: the reach or exertion (``None``: just stand).
+        stance: the primary support (default: both feet, root at the right foot, at the origin).
+        supports: auxiliary supports (hand on a table, foot on a box, ...).
+        options: solver options.
+        initial: a first starting posture to try (joint angles [rad]).
+        predictor: a :class:`PosturePredictor` to reuse built problems; by default one kept with
+            the model is used.
+
+    Returns:
+        A :class:`PostureResult`. An infeasible task is a normal result with ``status="infeasible"``
+        and ``reason``; only malformed input raises (``TaskDefinitionError``, ``UnknownSite``, ...).
+    """
+    if predictor is None:
+        predictor = model._solver_cache.get("predictor")  # type: ignore[assignment]
+        if predictor is None:
+            predictor = PosturePredictor(model)
+            model._solver_cache["predictor"] = predictor
+    elif predictor.model is not model:
+        raise PostureError("predictor was built for another manikin")
+    return predictor.predict(task, stance=stance, supports=supports, options=options, initial=initial)

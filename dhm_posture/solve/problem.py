@@ -1,0 +1,405 @@
+"""Assembly of the three optimisation stages (Selvan & Sen 2023, sec. 2.5) as CasADi NLPs.
+
+One :class:`PostureProblem` is built per *structure* — manikin, stance kind, task end-effector and
+which target axes are constrained, the list of (support site, surface kind, edge count, area
+contact), the force model and backend. Everything numeric (root pose, target, task force, surface
+geometry, friction, lambda_max, weights) is a parameter, so a problem is re-solved for new numbers
+without being rebuilt.
+
+Decision variables (one layout for all stages; stage 1 fixes the force variables by bounds):
+``x = [q (n_dof) | per support: surface params (2), force (3), CoP (2, area contacts only) |
+hull weights (8, both-feet stance only)]``.
+
+Stability, in the multiplied-out form that needs no division by the normal force: with the root
+reaction (F, M about a floor point p0), the ZMP z satisfies ``F_v (z - p0) = n x M``; a half-plane
+``a . z <= b`` of the stability region becomes ``a . (n x M) <= (b - a . p0) F_v`` (valid for
+F_v >= 0, which is itself a constraint). The paper's a/b friction condition (eq. 1) distributes the
+horizontal and the vertical reaction between a and b in the same ratio, so both ratios equal
+``|F_h| / F_v``: it is imposed as the friction cone of the root reaction. The vertical-moment
+condition bounds the free moment about the ZMP by torsional friction, ``|M_v| <= mu rho F_v`` with
+rho the mean radius (2/3 R) of the disc of the sole's area.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from dhm_posture.contact.forces import force_bounds, force_in_contact_frame, friction_constraints
+from dhm_posture.contact.surfaces import Cylinder, PlanarRegion
+from dhm_posture.model.human import HumanModel
+from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task
+from dhm_posture.stability import sole_corners_local
+
+__all__ = ["Layout", "PostureProblem", "StageSolution", "structure_key", "STAGES"]
+
+STAGES = ("ik", "stability", "effort")
+#: stability inequalities: 4 centre-of-pressure half-planes, unilateral, friction, 2 torsion
+N_STAB = 8
+_ZMP_ROWS = slice(0, 5)
+_FRICTION_ROWS = slice(5, 8)
+_G = 9.81
+
+
+class Layout:
+    """Named slices of a flat vector (decision variables or parameters)."""
+
+    def __init__(self) -> None:
+        self.slices: dict[str, slice] = {}
+        self.size = 0
+
+    def add(self, name: str, n: int) -> slice:
+        s = slice(self.size, self.size + n)
+        self.slices[name] = s
+        self.size += n
+        return s
+
+    def __getitem__(self, name: str) -> slice:
+        return self.slices[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.slices
+
+
+def structure_key(model: HumanModel, stance: Stance, task: Task | None, supports: tuple[SupportContact, ...],
+                  options: SolverOptions) -> tuple[Any, ...]:
+    """Everything that fixes the shape of the NLPs (numbers excluded)."""
+    t = None if task is None else (task.end_effector, task.target.z_axis is not None, task.target.x_axis is not None)
+    s = tuple((c.site, c.surface.structure_key(), bool(c.area_contact)) for c in supports)
+    return (id(model), stance.both_feet, stance.root_foot, t, s, options.force_model, options.backend,
+            options.max_iter, options.verbose)
+
+
+@dataclass(frozen=True)
+class StageSolution:
+    """Raw outcome of one stage solve."""
+
+    stage: str
+    x: np.ndarray
+    objective: float
+    success: bool
+    return_status: str
+    iterations: int
+    wall_time: float
+    max_violation: float
+
+
+class PostureProblem:
+    """The three stage NLPs of one problem structure, built once."""
+
+    def __init__(self, model: HumanModel, stance: Stance, task: Task | None,
+                 supports: tuple[SupportContact, ...], options: SolverOptions) -> None:
+        self.model = model
+        self.key = structure_key(model, stance, task, supports, options)
+        self.has_task = task is not None
+        self.task_z = task is not None and task.target.z_axis is not None
+        self.task_x = task is not None and task.target.x_axis is not None
+        self.task_site = task.end_effector if task is not None else None
+        if task is not None:
+            model.site(task.end_effector)
+        self.supports = supports
+        for c in supports:
+            model.site(c.site)
+        self.both_feet = stance.both_feet
+        self.root = stance.root
+        self.root_side = stance.root_foot
+        self.other_side = stance.other_foot
+        self.force_model = options.force_model
+        self.backend = options.backend
+        n = model.n_dof
+        fn = model.functions(self.root)
+
+        # ------------------------------------------------------------ layouts
+        X = Layout()
+        X.add("q", n)
+        for i, c in enumerate(supports):
+            X.add(f"p{i}", 2)
+            X.add(f"f{i}", 3)
+            if c.area_contact:
+                X.add(f"cop{i}", 2)
+        if self.both_feet:
+            X.add("w", 8)
+            X.add("e", 2)      # stage-2 slack of the ZMP-in-hull equality (fixed to 0 in stage 3)
+        X.add("s", N_STAB)     # stage-2 slacks of the stability inequalities (fixed to 0 in stage 3)
+        self.X = X
+        P = Layout()
+        P.add("T_root", 16)
+        P.add("floor_h", 1)
+        P.add("mu_floor", 1)
+        P.add("fsr", 1)
+        P.add("lambda_max", 1)
+        P.add("q_nom", n)
+        P.add("weights", 9)
+        if task is not None:
+            P.add("t_pos", 3)
+            P.add("t_z", 9)   # z, and two unit vectors orthogonal to it
+            P.add("t_x", 9)
+            P.add("t_wrench", 6)
+        for i, c in enumerate(supports):
+            P.add(f"geom{i}", c.surface.n_geometry())
+            P.add(f"mu{i}", 1)
+        self.P = P
+
+        x = ca.SX.sym("x", X.size)
+        p = ca.SX.sym("p", P.size)
+        q = x[X["q"]]
+        T = ca.reshape(p[P["T_root"]], 4, 4)
+        h = p[P["floor_h"]]
+        w = p[P["weights"]]
+        w1, w2, w3, w4, w5, w6, w7, w8, wreg = (w[k] for k in range(9))
+        q_nom = p[P["q_nom"]]
+        bw = model.total_mass * _G
+
+        Tsites = fn.sites(q, T)
+        Tsegs = fn.fk(q, T)
+        names = model.site_names
+
+        def site(name: str) -> tuple[ca.SX, ca.SX]:
+            k = names.index(name)
+            return Tsites[0:3, 4 * k + 3], Tsites[0:3, 4 * k: 4 * k + 3]
+
+        def seg(name: str) -> tuple[ca.SX, ca.SX]:
+            k = model.segment_index(name)
+            return Tsegs[0:3, 4 * k + 3], Tsegs[0:3, 4 * k: 4 * k + 3]
+
+        cols = [ca.SX.zeros(6, 1) for _ in names]
+        z1_terms = []
+        g_region: list[ca.SX] = []
+        g_kin_eq: list[ca.SX] = []
+        g_kin_ineq: list[ca.SX] = []   # <= 0
+        g_fric: list[ca.SX] = []       # <= 0
+
+        # ------------------------------------------------------------ task
+        if task is not None:
+            Eo, ER = site(task.end_effector)
+            tpos = p[P["t_pos"]]
+            z1_terms.append(w1 * ca.sumsqr(Eo - tpos))
+            g_kin_eq.append(Eo - tpos)
+            tz = p[P["t_z"]]
+            tx = p[P["t_x"]]
+            if self.task_z:
+                z1_terms.append(w2 * ca.sumsqr(ER[:, 2] - tz[0:3]))
+                g_kin_eq.append(ca.vertcat(ca.dot(ER[:, 2], tz[3:6]), ca.dot(ER[:, 2], tz[6:9])))
+                g_kin_ineq.append(0.5 - ca.dot(ER[:, 2], tz[0:3]))
+            if self.task_x:
+                z1_terms.append(w3 * ca.sumsqr(ER[:, 0] - tx[0:3]))
+                if self.task_z:
+                    g_kin_eq.append(ca.dot(ER[:, 0], ca.cross(tz[0:3], tx[0:3])))
+                else:
+                    g_kin_eq.append(ca.vertcat(ca.dot(ER[:, 0], tx[3:6]), ca.dot(ER[:, 0], tx[6:9])))
+                g_kin_ineq.append(0.5 - ca.dot(ER[:, 0], tx[0:3]))
+            k = names.index(task.end_effector)
+            cols[k] = cols[k] - p[P["t_wrench"]]
+
+        # ------------------------------------------------------------ supports
+        self.support_force_exprs = []
+        aux_floor = None
+        sole_local = {s: sole_corners_local(model, s) for s in ("r", "l")}
+        for i, c in enumerate(supports):
+            So, SR = site(c.site)
+            pi = x[X[f"p{i}"]]
+            geom = p[P[f"geom{i}"]]
+            n_edges = c.surface.polygon.shape[0] if isinstance(c.surface, PlanarRegion) else 0
+            o_t, R_t, region = type(c.surface).symbolic_frame(geom, pi, n_edges)
+            z1_terms.append(w1 * ca.sumsqr(So - o_t) + w2 * ca.sumsqr(SR[:, 2] + R_t[:, 2]))
+            g_kin_eq.append(So - o_t)
+            g_kin_eq.append(ca.vertcat(ca.dot(SR[:, 2], R_t[:, 0]), ca.dot(SR[:, 2], R_t[:, 1])))
+            g_kin_ineq.append(0.5 + ca.dot(SR[:, 2], R_t[:, 2]))
+            if region.numel() > 0:
+                g_region.append(region)
+            fi = x[X[f"f{i}"]]
+            f_world = ca.mtimes(R_t, force_in_contact_frame(self.force_model, fi))
+            g_fric.append(friction_constraints(self.force_model, fi, p[P[f"mu{i}"]]))
+            moment = ca.SX.zeros(3)
+            cop_world = So
+            if c.area_contact:
+                cop = x[X[f"cop{i}"]]
+                off = SR[:, 0] * cop[0] + SR[:, 1] * cop[1]
+                moment = ca.cross(off, f_world)
+                cop_world = So + off
+            k = names.index(c.site)
+            cols[k] = cols[k] + ca.vertcat(f_world, moment)
+            self.support_force_exprs.append((f_world, cop_world))
+            if self.both_feet and c.site == f"{self.other_side}_sole" and i == 0:
+                aux_floor = (f_world, cop_world)
+        W = ca.horzcat(*cols)
+        tau, _, _, rw = fn.joint_loads(q, T, W)
+
+        # ------------------------------------------------------------ stability
+        F_r, M_r = rw[0:3], rw[3:6]
+        p_r = T[0:3, 3]
+        p0 = ca.vertcat(p_r[0], p_r[1], h)
+        M0 = M_r + ca.cross(p_r - p0, F_r)
+        Fv = F_r[2]
+        Z = ca.vertcat(-M0[1], M0[0])      # = Fv (z - p0)_xy
+        R_root = T[0:3, 0:3]
+        sl = sole_local[self.root_side]
+        cx = 0.5 * (sl[0, 0] + sl[1, 0])
+        L = sl[1, 0] - sl[0, 0]
+        B = sl[2, 1] - sl[1, 1]
+
+        def in_root_rect(scale: ca.SX | float) -> ca.SX:
+            # Fv * (z - p_r) in the root foot frame (x, y), z on the floor
+            Zw = ca.vertcat(Z, 0) + Fv * (p0 - p_r)
+            Zl = ca.mtimes(R_root.T, Zw)
+            return ca.vertcat(Zl[0] - Fv * cx - scale * 0.5 * L * Fv, -(Zl[0] - Fv * cx) - scale * 0.5 * L * Fv,
+                              Zl[1] - scale * 0.5 * B * Fv, -Zl[1] - scale * 0.5 * B * Fv)
+
+        fsr = p[P["fsr"]]
+        mu_f = p[P["mu_floor"]]
+        g_stab: list[ca.SX] = []       # <= 0 (minus slack), scaled to [m] or dimensionless
+        g_stab_eq: list[ca.SX] = []
+        slack = x[X["s"]]
+        if self.both_feet:
+            if aux_floor is None:
+                raise ValueError("both-feet stance needs the other sole as the first support")
+            f_aux, cop_aux = aux_floor
+            # each foot's centre of pressure inside its own sole; the total ZMP inside the FSR hull
+            g_stab.append(in_root_rect(1.0) / bw)
+            Ft = F_r + f_aux
+            M0t = M0 + ca.cross(cop_aux - p0, f_aux)
+            Zt = ca.vertcat(-M0t[1], M0t[0])
+            Fvt = Ft[2]
+            corners = [ca.mtimes(T[0:3, 0:3], ca.DM(cc)) + T[0:3, 3] for cc in sl]
+            fo, fR = seg(f"{self.other_side}_foot")
+            corners += [ca.mtimes(fR, ca.DM(cc)) + fo for cc in sole_local[self.other_side]]
+            C = ca.horzcat(*corners)[0:2, :]
+            mean = ca.sum2(C) / 8
+            Cs = ca.repmat(mean, 1, 8) + fsr * (C - ca.repmat(mean, 1, 8))
+            wv = x[X["w"]]
+            hull = ca.mtimes(Cs, wv) - p0[0:2]
+            g_stab_eq.append((Zt - Fvt * hull) / bw - x[X["e"]])
+            g_stab_eq.append(ca.sum1(wv) - 1)
+            hull_viol = ca.sumsqr(x[X["e"]])
+            reg_extra = ca.sumsqr(wv - 1.0 / 8)
+            self.zmp_total_expr = (Ft, M0t, p0)
+        else:
+            g_stab.append(in_root_rect(fsr) / bw)
+            hull_viol = ca.SX(0)
+            reg_extra = ca.SX(0)
+            self.zmp_total_expr = (F_r, M0, p0)
+        # root reaction: unilateral, friction cone, torsional friction
+        Fh2 = F_r[0] ** 2 + F_r[1] ** 2
+        g_stab.append(-Fv / bw)
+        g_stab.append((Fh2 - (mu_f * Fv) ** 2) / bw**2)
+        rho = (2.0 / 3.0) * math.sqrt(L * B / math.pi)
+        FvMv = Fv * M0[2] - (Z[0] * F_r[1] - Z[1] * F_r[0])
+        g_stab.append((FvMv - mu_f * rho * Fv**2) / (bw**2 * rho))
+        g_stab.append((-FvMv - mu_f * rho * Fv**2) / (bw**2 * rho))
+        stab_rows = ca.vertcat(*g_stab)
+        assert stab_rows.numel() == N_STAB
+        g_stab = [stab_rows - slack]
+        force_reg = sum((ca.sumsqr(x[X[f"f{i}"]]) for i in range(len(supports))), ca.SX(0)) / bw**2 \
+            if self.force_model == "cartesian" else ca.SX(0)
+        viol = [w4 * (ca.sumsqr(slack[_ZMP_ROWS]) + hull_viol), w5 * ca.sumsqr(slack[_FRICTION_ROWS])]
+
+        # ------------------------------------------------------------ effort and strength
+        lam, lam_j, lam_o = fn.effort(tau)
+        cap_pos = ca.DM([d.tau_pos for d in model.skeleton.dofs])
+        cap_neg = ca.DM([d.tau_neg for d in model.skeleton.dofs])
+        lmax = p[P["lambda_max"]]
+        g_strength = ca.vertcat(tau / cap_pos - lmax, -tau / cap_neg - lmax)
+        dev = ca.sumsqr(q - q_nom)
+        pairs = [(model.dof_index(d), model.dof_index("l_" + d[2:])) for d in model.dof_names if d.startswith("r_")]
+        sym = sum((2 * (q[a] - q[b]) ** 2 for a, b in pairs), ca.SX(0))
+
+        z1 = sum(z1_terms, ca.SX(0)) + wreg * dev
+        z2 = sum(viol, ca.SX(0)) + wreg * (dev + force_reg + reg_extra)
+        # the tiny hull-weight term only removes the null space of the weights (not in the paper)
+        z3 = w6 * lam_o + w7 * dev + w8 * sym + 1e-6 * reg_extra
+
+        def vc(items: list[ca.SX]) -> ca.SX:
+            return ca.vertcat(*items) if items else ca.SX(0, 1)
+
+        region, kin_eq, kin_in, fric = vc(g_region), vc(g_kin_eq), vc(g_kin_ineq), vc(g_fric)
+        stab_in, stab_eq = vc(g_stab), vc(g_stab_eq)
+        groups = {
+            "ik": [(region, -np.inf, 0.0)],
+            "stability": [(region, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0), (fric, -np.inf, 0.0),
+                          (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0)],
+            "effort": [(region, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0), (fric, -np.inf, 0.0),
+                       (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0), (g_strength, -np.inf, 0.0)],
+        }
+        objectives = {"ik": z1, "stability": z2, "effort": z3}
+        self._g_bounds: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._solvers: dict[str, ca.Function] = {}
+        self._g_fun: dict[str, ca.Function] = {}
+        for stage in STAGES:
+            g = ca.vertcat(*[e for e, _, _ in groups[stage]])
+            lb = np.concatenate([np.full(e.numel(), lo) for e, lo, _ in groups[stage]])
+            ub = np.concatenate([np.full(e.numel(), hi) for e, _, hi in groups[stage]])
+            self._g_bounds[stage] = (lb, ub)
+            nlp = {"x": x, "p": p, "f": objectives[stage], "g": g}
+            self._solvers[stage] = self._make_solver(stage, nlp, options)
+            self._g_fun[stage] = ca.Function(f"g_{stage}", [x, p], [g])
+        # numeric evaluation of everything a result reports
+        outs = {"tau": tau, "lambda_dof": lam, "lambda_joint": lam_j, "lambda_overall": lam_o,
+                "root_wrench": rw, "W": W, "kin_eq": kin_eq, "kin_in": kin_in, "z1": z1, "z2": z2, "z3": z3,
+                "T_sites": Tsites, "T_segments": Tsegs, "com": fn.com(q, T),
+                "floor_force": self.zmp_total_expr[0], "floor_moment": self.zmp_total_expr[1],
+                "floor_point": self.zmp_total_expr[2], "strength": g_strength, "stab_in": stab_rows,
+                "stab_eq": stab_eq}
+        for i, (fw, cw) in enumerate(self.support_force_exprs):
+            outs[f"srf{i}"] = fw
+            outs[f"cop{i}"] = cw
+        self.report_names = list(outs)
+        self.report = ca.Function("report", [x, p], list(outs.values()), ["x", "p"], self.report_names)
+        self.n_x = X.size
+        self.n_p = P.size
+        self.force_bounds = force_bounds(self.force_model, 1.0)
+
+    # ------------------------------------------------------------------ solver construction
+    def _make_solver(self, stage: str, nlp: dict[str, ca.SX], options: SolverOptions) -> ca.Function:
+        if options.backend == "ipopt":
+            opts = {
+                "ipopt": {"print_level": 5 if options.verbose else 0, "max_iter": options.max_iter,
+                          "tol": 1e-8, "acceptable_tol": 1e-6, "acceptable_iter": 5,
+                          "mu_strategy": "adaptive", "sb": "yes"},
+                "print_time": False, "error_on_fail": False,
+            }
+            return ca.nlpsol(f"{stage}_ipopt", "ipopt", nlp, opts)
+        opts = {
+            "qpsol": "qrqp",
+            "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False,
+                              "max_iter": 1000},
+            "hessian_approximation": "exact", "convexify_strategy": "regularize", "convexify_margin": 1e-6,
+            "max_iter": options.max_iter, "tol_pr": 1e-8, "tol_du": 1e-8,
+            "print_header": options.verbose, "print_iteration": options.verbose, "print_status": options.verbose,
+            "print_time": False, "error_on_fail": False,
+        }
+        return ca.nlpsol(f"{stage}_sqp", "sqpmethod", nlp, opts)
+
+    # ------------------------------------------------------------------ solving
+    def solve_stage(self, stage: str, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray,
+                    ubx: np.ndarray) -> StageSolution:
+        """Solve one stage from ``x0``; never raises for a solver failure."""
+        solver = self._solvers[stage]
+        lbg, ubg = self._g_bounds[stage]
+        x0c = np.clip(x0, lbx, ubx)
+        t = time.perf_counter()
+        try:
+            sol = solver(x0=x0c, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            xs = np.asarray(sol["x"]).ravel()
+            f = float(sol["f"])
+            status = str(stats.get("return_status", "unknown"))
+            success = bool(stats.get("success", False))
+            iters = int(stats.get("iter_count", -1))
+        except RuntimeError as exc:  # evaluation errors inside CasADi become a failed stage
+            xs, f, status, success, iters = x0c, math.inf, f"error: {exc}".splitlines()[0], False, -1
+        wall = time.perf_counter() - t
+        if not np.all(np.isfinite(xs)):
+            xs, success, status = x0c, False, status + " (non-finite iterate)"
+        g = np.asarray(self._g_fun[stage](xs, p)).ravel()
+        viol = float(np.max(np.concatenate([[0.0], lbg - g, g - ubg]))) if g.size else 0.0
+        return StageSolution(stage, xs, f, success, status, iters, wall, viol)
+
+    def evaluate(self, x: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+        """All reported quantities at ``x`` (numeric)."""
+        vals = self.report(x, p)
+        return {k: np.asarray(v) for k, v in zip(self.report_names, vals, strict=True)}

@@ -1,0 +1,256 @@
+"""Task, support and stance descriptions (the inputs of :func:`dhm_posture.predict_posture`).
+
+All vectors are world-frame, SI units. A task asks an end-effector site to reach a target and
+optionally to exert a force; supports name a body site and a surface it may take support on; the
+stance says what the primary support (the root of the kinematic tree) is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from dhm_posture.contact.forces import FORCE_MODELS, ForceModel
+from dhm_posture.contact.surfaces import Cylinder, PlanarRegion, Surface
+from dhm_posture.errors import DhmPostureError
+
+__all__ = ["TaskDefinitionError", "Target", "Task", "SupportContact", "Stance", "SolverOptions", "Weights"]
+
+
+class TaskDefinitionError(DhmPostureError, ValueError):
+    """A task, support, stance or option is malformed; the message names the field."""
+
+
+def _vec3(name: str, v: object, *, unit: bool = False) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TaskDefinitionError(f"{name} must be 3 numbers, got {v!r}") from None
+    if a.size != 3:
+        raise TaskDefinitionError(f"{name} must have shape (3,), got {np.shape(v)}")
+    if not np.all(np.isfinite(a)):
+        raise TaskDefinitionError(f"{name} must be finite, got {v!r}")
+    if unit:
+        n = np.linalg.norm(a)
+        if n < 1e-9:
+            raise TaskDefinitionError(f"{name} must be a non-zero direction")
+        a = a / n
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where the end-effector site must go.
+
+    Attributes:
+        position: target position of the site origin [m].
+        z_axis: required world direction of the end-effector site's z axis (its outward surface
+            normal: ``(0, 0, -1)`` for "palm facing down"), or ``None`` for free.
+        x_axis: required world direction of the site's x axis (along the fingers for a palm), or
+            ``None``. With both given they must be orthogonal.
+    """
+
+    position: np.ndarray
+    z_axis: np.ndarray | None = None
+    x_axis: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _vec3("target.position", self.position))
+        if self.z_axis is not None:
+            object.__setattr__(self, "z_axis", _vec3("target.z_axis", self.z_axis, unit=True))
+        if self.x_axis is not None:
+            object.__setattr__(self, "x_axis", _vec3("target.x_axis", self.x_axis, unit=True))
+        if self.z_axis is not None and self.x_axis is not None and abs(float(self.z_axis @ self.x_axis)) > 1e-6:
+            raise TaskDefinitionError("target.z_axis and target.x_axis must be orthogonal")
+
+
+@dataclass(frozen=True)
+class Task:
+    """A reach or an exertion.
+
+    Attributes:
+        end_effector: body site that must reach the target (e.g. ``"r_grip"``, ``"r_palm"``).
+        target: the :class:`Target`.
+        force: force the end-effector exerts *on the environment* [N] (world); the body receives
+            the opposite. Zero for a reach.
+        moment: moment it exerts on the environment [N m] (world), about the site origin.
+        name: label for reports.
+    """
+
+    end_effector: str
+    target: Target
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    moment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    name: str = "task"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.target, Target):
+            raise TaskDefinitionError(f"task.target must be a Target, got {type(self.target).__name__}")
+        object.__setattr__(self, "force", _vec3("task.force", self.force))
+        object.__setattr__(self, "moment", _vec3("task.moment", self.moment))
+
+    @property
+    def kind(self) -> Literal["reach", "exertion"]:
+        """``"reach"`` without load, ``"exertion"`` with a force or moment."""
+        return "reach" if not (np.any(self.force) or np.any(self.moment)) else "exertion"
+
+
+@dataclass(frozen=True)
+class SupportContact:
+    """An auxiliary support: body site ``site`` takes support on ``surface``.
+
+    Attributes:
+        site: body contact site (``"l_palm"``, ``"l_sole"``, ``"r_thigh_back"``, ...).
+        surface: a :class:`~dhm_posture.contact.PlanarRegion` or :class:`~dhm_posture.contact.Cylinder`.
+        mu: friction coefficient; ``None`` takes the surface's.
+        max_force: upper bound of the support force magnitude [N].
+        area_contact: model the contact as a sole-sized patch whose centre of pressure is a decision
+            variable (default: True for soles, False otherwise: a point contact).
+        initial: initial surface parameters (default: the region's centre).
+    """
+
+    site: str
+    surface: Surface
+    mu: float | None = None
+    max_force: float = 2000.0
+    area_contact: bool | None = None
+    initial: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.surface, PlanarRegion | Cylinder):
+            raise TaskDefinitionError(f"support {self.site!r}: surface must be a PlanarRegion or Cylinder")
+        if self.mu is not None and (not math.isfinite(self.mu) or self.mu < 0):
+            raise TaskDefinitionError(f"support {self.site!r}: mu={self.mu!r} must be >= 0")
+        if not (self.max_force > 0 and math.isfinite(self.max_force)):
+            raise TaskDefinitionError(f"support {self.site!r}: max_force must be > 0 [N]")
+        if self.area_contact is None:
+            object.__setattr__(self, "area_contact", self.site.endswith("_sole"))
+        if self.area_contact and not self.site.endswith("_sole"):
+            raise TaskDefinitionError(f"support {self.site!r}: area_contact is only available for soles")
+
+    @property
+    def friction(self) -> float:
+        """The friction coefficient in force."""
+        return self.surface.mu if self.mu is None else float(self.mu)
+
+
+@dataclass(frozen=True)
+class Stance:
+    """The primary support: one foot, or both feet, on a horizontal floor.
+
+    The root of the kinematic tree is the foot ``root_foot`` (``"r"`` or ``"l"``), placed flat on
+    the floor as in the neutral stance translated by ``position`` and turned by ``yaw`` about z.
+    With ``both_feet`` the other foot is an auxiliary floor support whose placement is optimised
+    within ``free_foot_region`` (a rectangle, [m], centred on its neutral placement) and whose
+    centre of pressure is free within its sole; the base of support is then the convex hull of
+    both soles.
+
+    Attributes:
+        both_feet: stand on both feet (True) or on ``root_foot`` only.
+        root_foot: ``"r"`` or ``"l"``.
+        position: (x, y) offset of the neutral placement [m].
+        yaw: rotation about the vertical [rad].
+        floor_height: z of the floor [m].
+        mu: floor friction coefficient.
+        fsr_factor: the functional stability region is the base of support scaled about its
+            centre by this factor. Default 0.89: the usable share of the maximal centre-of-gravity
+            excursion while holding a load (Holbein & Redfern 1997).
+        free_foot_region: (length along x, width) of the region the other foot may stand in [m].
+    """
+
+    both_feet: bool = True
+    root_foot: Literal["r", "l"] = "r"
+    position: tuple[float, float] = (0.0, 0.0)
+    yaw: float = 0.0
+    floor_height: float = 0.0
+    mu: float = 0.5
+    fsr_factor: float = 0.89
+    free_foot_region: tuple[float, float] = (0.40, 0.30)
+
+    def __post_init__(self) -> None:
+        if self.root_foot not in ("r", "l"):
+            raise TaskDefinitionError(f"stance.root_foot={self.root_foot!r} must be 'r' or 'l'")
+        if not (0.1 <= self.fsr_factor <= 1.0):
+            raise TaskDefinitionError(f"stance.fsr_factor={self.fsr_factor!r} must be in [0.1, 1]")
+        if not (math.isfinite(self.mu) and self.mu >= 0):
+            raise TaskDefinitionError(f"stance.mu={self.mu!r} must be >= 0")
+        if len(self.position) != 2 or not all(math.isfinite(float(p)) for p in self.position):
+            raise TaskDefinitionError("stance.position must be two finite numbers (x, y) [m]")
+        if not all(float(s) > 0 for s in self.free_foot_region):
+            raise TaskDefinitionError("stance.free_foot_region must be two positive lengths [m]")
+
+    @property
+    def root(self) -> str:
+        """Root segment name."""
+        return f"{self.root_foot}_foot"
+
+    @property
+    def other_foot(self) -> str:
+        """Side prefix of the non-root foot."""
+        return "l" if self.root_foot == "r" else "r"
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Objective weights of the three stages (Selvan & Sen 2023, sec. 2.5.3).
+
+    Defaults are the paper's generic-task values w6 = 0.9, w7 = 0.1, w8 = 0; use
+    :meth:`symmetric` (0.8, 0.1, 0.1) for symmetric tasks such as sitting. ``w_reg`` is a small
+    joint-deviation term added to stage 1 and 2 to make them well posed (not in the paper).
+    """
+
+    w1: float = 1.0     # position violation [1/m^2]
+    w2: float = 0.1     # z-axis violation
+    w3: float = 0.1     # x-axis violation
+    w4: float = 1.0e3   # ZMP violation [1/m^2]
+    w5: float = 1.0     # friction violation
+    w6: float = 0.9     # overall effort
+    w7: float = 0.1     # joint deviation [1/rad^2]
+    w8: float = 0.0     # left-right symmetry [1/rad^2]
+    w_reg: float = 1.0e-4
+
+    @classmethod
+    def symmetric(cls) -> Weights:
+        """The paper's weights for symmetric tasks: w6 = 0.8, w7 = 0.1, w8 = 0.1."""
+        return cls(w6=0.8, w7=0.1, w8=0.1)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Options of :func:`dhm_posture.predict_posture`.
+
+    Attributes:
+        backend: ``"ipopt"`` (default) or ``"sqp"`` (CasADi ``sqpmethod`` with the ``qrqp`` QP solver).
+        force_model: ``"cartesian"`` (default; see benchmarks/RESULTS.md) or ``"polar"``.
+        lambda_max: strength limit on every normalised torque component (paper eq. 10).
+        weights: objective weights.
+        position_tol: kinematic position tolerance [m] for a reach to count as achieved.
+        angle_tol_deg: kinematic axis tolerance [deg].
+        max_iter: iteration limit per stage and start.
+        starts: how many starting postures to try when a stage fails.
+        verbose: print the solver's iteration log.
+    """
+
+    backend: Literal["ipopt", "sqp"] = "ipopt"
+    force_model: ForceModel = "cartesian"
+    lambda_max: float = 1.0
+    weights: Weights = field(default_factory=Weights)
+    position_tol: float = 1.0e-3
+    angle_tol_deg: float = 0.5
+    max_iter: int = 500
+    starts: int = 3
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        if self.backend not in ("ipopt", "sqp"):
+            raise TaskDefinitionError(f"options.backend={self.backend!r} must be 'ipopt' or 'sqp'")
+        if self.force_model not in FORCE_MODELS:
+            raise TaskDefinitionError(f"options.force_model={self.force_model!r} must be one of {FORCE_MODELS}")
+        if not (self.lambda_max > 0):
+            raise TaskDefinitionError(f"options.lambda_max={self.lambda_max!r} must be > 0")
+        if self.starts < 1 or self.max_iter < 1:
+            raise TaskDefinitionError("options.starts and options.max_iter must be >= 1")
