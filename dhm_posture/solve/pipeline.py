@@ -125,17 +125,19 @@ class PosturePredictor:
     def _bounds(self, prob: PostureProblem, supports: tuple[SupportContact, ...],
                 rom: bool = True) -> tuple[np.ndarray, np.ndarray]:
         m, X = self.model, prob.X
+        bw = m.total_mass * _G
         lb, ub = np.full(prob.n_x, -np.inf), np.full(prob.n_x, np.inf)
         lb[X["q"]], ub[X["q"]] = (m.lower, m.upper) if rom else (np.full(m.n_dof, -math.pi), np.full(m.n_dof, math.pi))
         for i, c in enumerate(supports):
             lb[X[f"p{i}"]], ub[X[f"p{i}"]] = c.surface.param_bounds()
-            flb, fub = force_bounds(prob.force_model, c.max_force)
+            flb, fub = force_bounds(prob.force_model, c.max_force / bw)
             lb[X[f"f{i}"]], ub[X[f"f{i}"]] = flb, fub
             if c.area_contact:
                 sl = sole_corners_local(m, c.site[0])
                 half_l = 0.5 * (sl[1, 0] - sl[0, 0])
                 half_b = 0.5 * (sl[2, 1] - sl[1, 1])
                 lb[X[f"cop{i}"]], ub[X[f"cop{i}"]] = [-half_l, -half_b], [half_l, half_b]
+                lb[X[f"tn{i}"]], ub[X[f"tn{i}"]] = -c.max_force / bw, c.max_force / bw
         if "w" in X:
             lb[X["w"]], ub[X["w"]] = 0.0, 1.0
             lb[X["e"]], ub[X["e"]] = 0.0, 0.0
@@ -156,7 +158,7 @@ class PosturePredictor:
             else:
                 x[X[f"p{i}"]] = _project(c.surface, sites[c.site][:3, 3])
             share = 0.5 * bw if c.area_contact else 0.05 * bw
-            x[X[f"f{i}"]] = force_initial(prob.force_model, min(share, c.max_force))
+            x[X[f"f{i}"]] = force_initial(prob.force_model, min(share, c.max_force) / bw)
         if "w" in X:
             x[X["w"]] = 1.0 / 8
         return x
@@ -239,7 +241,7 @@ class PosturePredictor:
         lb2, ub2 = lbx.copy(), ubx.copy()
         ub2[X["s"]] = np.inf
         if "e" in X:
-            lb2[X["e"]], ub2[X["e"]] = -np.inf, np.inf
+            ub2[X["e"]] = np.inf
         s2 = prob.solve_stage("stability", s1.x, p, lb2, ub2)
         x2 = s2.x.copy()
         x2[X["s"]] = 0.0
@@ -248,7 +250,7 @@ class PosturePredictor:
         ev2 = prob.evaluate(s2.x, p)
         worst = float(np.max(ev2["stab_in"]))
         if "e" in X:
-            worst = max(worst, float(np.max(np.abs(s2.x[X["e"]]))))
+            worst = max(worst, float(np.max(np.abs(s2.x[X["e"]][0:2] - s2.x[X["e"]][2:4]))))
         stable = s2.max_violation <= 1e-6 and worst <= 1e-5
         record(s2, best1[2], stable)  # type: ignore[index]
         if not stable:

@@ -6,7 +6,9 @@ contact), the force model and backend. Everything numeric (root pose, target, ta
 geometry, friction, lambda_max, weights) is a parameter, so a problem is re-solved for new numbers
 without being rebuilt.
 
-Decision variables (one layout for all stages; stage 1 fixes the force variables by bounds):
+Decision variables (one layout for all stages; each stage optimises a subset, the rest are fixed
+parameters of its NLP). Support forces and free moments are in units of body weight (and body
+weight x 1 m), which keeps all variables of order one:
 ``x = [q (n_dof) | per support: surface params (2), force (3), CoP (2, area contacts only) |
 hull weights (8, both-feet stance only)]``.
 
@@ -30,9 +32,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from dhm_posture.contact.forces import force_bounds, force_in_contact_frame, friction_constraints
+from dhm_posture.contact.forces import force_in_contact_frame, friction_constraints
 from dhm_posture.contact.surfaces import Cylinder, PlanarRegion
 from dhm_posture.model.human import HumanModel
+from dhm_posture.solve.sqp import SqpSolver
 from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task
 from dhm_posture.stability import sole_corners_local
 
@@ -122,9 +125,10 @@ class PostureProblem:
             X.add(f"f{i}", 3)
             if c.area_contact:
                 X.add(f"cop{i}", 2)
+                X.add(f"tn{i}", 1)   # free (torsional) moment about the surface normal [N m]
         if self.both_feet:
             X.add("w", 8)
-            X.add("e", 2)      # stage-2 slack of the ZMP-in-hull equality (fixed to 0 in stage 3)
+            X.add("e", 4)      # stage-2 slacks (+/-) of the ZMP-in-hull equality (fixed to 0 in stage 3)
         X.add("s", N_STAB)     # stage-2 slacks of the stability inequalities (fixed to 0 in stage 3)
         self.X = X
         P = Layout()
@@ -213,20 +217,30 @@ class PostureProblem:
             if region.numel() > 0:
                 g_region.append(region)
             fi = x[X[f"f{i}"]]
-            f_world = ca.mtimes(R_t, force_in_contact_frame(self.force_model, fi))
+            # force variables are in units of body weight (scaling for the solvers)
+            f_world = bw * ca.mtimes(R_t, force_in_contact_frame(self.force_model, fi))
             g_fric.append(friction_constraints(self.force_model, fi, p[P[f"mu{i}"]]))
             moment = ca.SX.zeros(3)
+            free_moment = ca.SX.zeros(3)
             cop_world = So
             if c.area_contact:
                 cop = x[X[f"cop{i}"]]
                 off = SR[:, 0] * cop[0] + SR[:, 1] * cop[1]
-                moment = ca.cross(off, f_world)
+                tn = bw * x[X[f"tn{i}"]][0]  # variable in body weight x 1 m
+                free_moment = tn * R_t[:, 2]
+                moment = ca.cross(off, f_world) + free_moment
                 cop_world = So + off
+                # torsional friction of the sole patch, |tn| <= mu rho f_n (rho as for the root sole)
+                sl_c = sole_local[c.site[0]]
+                rho_c = (2.0 / 3.0) * math.sqrt((sl_c[1, 0] - sl_c[0, 0]) * (sl_c[2, 1] - sl_c[1, 1]) / math.pi)
+                fn_c = ca.dot(f_world, R_t[:, 2])
+                mu_c = p[P[f"mu{i}"]]
+                g_fric.append(ca.vertcat(tn - mu_c * rho_c * fn_c, -tn - mu_c * rho_c * fn_c))
             k = names.index(c.site)
             cols[k] = cols[k] + ca.vertcat(f_world, moment)
             self.support_force_exprs.append((f_world, cop_world))
             if self.both_feet and c.site == f"{self.other_side}_sole" and i == 0:
-                aux_floor = (f_world, cop_world)
+                aux_floor = (f_world, cop_world, free_moment)
         W = ca.horzcat(*cols)
         tau, _, _, rw = fn.joint_loads(q, T, W)
 
@@ -258,11 +272,11 @@ class PostureProblem:
         if self.both_feet:
             if aux_floor is None:
                 raise ValueError("both-feet stance needs the other sole as the first support")
-            f_aux, cop_aux = aux_floor
+            f_aux, cop_aux, m_aux = aux_floor
             # each foot's centre of pressure inside its own sole; the total ZMP inside the FSR hull
             g_stab.append(in_root_rect(1.0) / bw)
             Ft = F_r + f_aux
-            M0t = M0 + ca.cross(cop_aux - p0, f_aux)
+            M0t = M0 + ca.cross(cop_aux - p0, f_aux) + m_aux
             Zt = ca.vertcat(-M0t[1], M0t[0])
             Fvt = Ft[2]
             corners = [ca.mtimes(T[0:3, 0:3], ca.DM(cc)) + T[0:3, 3] for cc in sl]
@@ -273,9 +287,10 @@ class PostureProblem:
             Cs = ca.repmat(mean, 1, 8) + fsr * (C - ca.repmat(mean, 1, 8))
             wv = x[X["w"]]
             hull = ca.mtimes(Cs, wv) - p0[0:2]
-            g_stab_eq.append((Zt - Fvt * hull) / bw - x[X["e"]])
+            ev_ = x[X["e"]]
+            g_stab_eq.append((Zt - Fvt * hull) / bw - ev_[0:2] + ev_[2:4])
             g_stab_eq.append(ca.sum1(wv) - 1)
-            hull_viol = ca.sumsqr(x[X["e"]])
+            hull_viol = ca.sum1(ev_)
             reg_extra = ca.sumsqr(wv - 1.0 / 8)
             self.zmp_total_expr = (Ft, M0t, p0)
         else:
@@ -294,9 +309,10 @@ class PostureProblem:
         stab_rows = ca.vertcat(*g_stab)
         assert stab_rows.numel() == N_STAB
         g_stab = [stab_rows - slack]
-        force_reg = sum((ca.sumsqr(x[X[f"f{i}"]]) for i in range(len(supports))), ca.SX(0)) / bw**2 \
+        force_reg = sum((ca.sumsqr(x[X[f"f{i}"]]) for i in range(len(supports))), ca.SX(0)) \
             if self.force_model == "cartesian" else ca.SX(0)
-        viol = [w4 * (ca.sumsqr(slack[_ZMP_ROWS]) + hull_viol), w5 * ca.sumsqr(slack[_FRICTION_ROWS])]
+        # exact (L1) penalty of the slacks: zero violation is reached exactly whenever it is possible
+        viol = [w4 * (ca.sum1(slack[_ZMP_ROWS]) + hull_viol), w5 * ca.sum1(slack[_FRICTION_ROWS])]
 
         # ------------------------------------------------------------ effort and strength
         lam, lam_j, lam_o = fn.effort(tau)
@@ -328,14 +344,44 @@ class PostureProblem:
         objectives = {"ik": z1, "stability": z2, "effort": z3}
         self._g_bounds: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._solvers: dict[str, ca.Function] = {}
+        #: the symbolic NLP of each stage (x, p, f, g), for inspection and other solvers
+        self.nlps: dict[str, dict[str, ca.SX]] = {}
         self._g_fun: dict[str, ca.Function] = {}
+        # variables each stage optimises; the others enter its NLP as parameters
+        free = {stage: np.zeros(X.size, bool) for stage in STAGES}
+        free["ik"][X["q"]] = True
+        for i in range(len(supports)):
+            free["ik"][X[f"p{i}"]] = True
+        free["stability"][:] = True
+        free["effort"][:] = True
+        free["effort"][X["s"]] = False
+        if "e" in X:
+            free["effort"][X["e"]] = False
+        self.free = free
         for stage in STAGES:
             g = ca.vertcat(*[e for e, _, _ in groups[stage]])
             lb = np.concatenate([np.full(e.numel(), lo) for e, lo, _ in groups[stage]])
             ub = np.concatenate([np.full(e.numel(), hi) for e, _, hi in groups[stage]])
             self._g_bounds[stage] = (lb, ub)
-            nlp = {"x": x, "p": p, "f": objectives[stage], "g": g}
-            self._solvers[stage] = self._make_solver(stage, nlp, options)
+            idx_f, idx_x = np.flatnonzero(free[stage]), np.flatnonzero(~free[stage])
+            xs = ca.SX.sym("x", idx_f.size)
+            xf = ca.SX.sym("x_fixed", idx_x.size)
+            x_full = ca.SX(X.size, 1)
+            for k, i in enumerate(idx_f):
+                x_full[int(i)] = xs[k]
+            for k, i in enumerate(idx_x):
+                x_full[int(i)] = xf[k]
+            fs, gs = ca.substitute([objectives[stage], g], [x], [x_full])
+            nlp = {"x": xs, "p": ca.vertcat(p, xf), "f": fs, "g": gs}
+            self.nlps[stage] = nlp
+            stop = None
+            if stage == "stability":
+                slack_idx = np.flatnonzero(np.isin(idx_f, np.r_[np.arange(X.size)[X["s"]],
+                                                                 np.arange(X.size)[X["e"]] if "e" in X else []]))
+
+                def stop(xv: np.ndarray, _i: np.ndarray = slack_idx) -> bool:
+                    return bool(np.max(xv[_i]) <= 1e-6)
+            self._solvers[stage] = self._make_solver(stage, nlp, options, stop)
             self._g_fun[stage] = ca.Function(f"g_{stage}", [x, p], [g])
         # numeric evaluation of everything a result reports
         outs = {"tau": tau, "lambda_dof": lam, "lambda_joint": lam_j, "lambda_overall": lam_o,
@@ -351,10 +397,10 @@ class PostureProblem:
         self.report = ca.Function("report", [x, p], list(outs.values()), ["x", "p"], self.report_names)
         self.n_x = X.size
         self.n_p = P.size
-        self.force_bounds = force_bounds(self.force_model, 1.0)
 
     # ------------------------------------------------------------------ solver construction
-    def _make_solver(self, stage: str, nlp: dict[str, ca.SX], options: SolverOptions) -> ca.Function:
+    def _make_solver(self, stage: str, nlp: dict[str, ca.SX], options: SolverOptions,
+                     early_stop: Any = None) -> ca.Function | SqpSolver:
         if options.backend == "ipopt":
             opts = {
                 "ipopt": {"print_level": 5 if options.verbose else 0, "max_iter": options.max_iter,
@@ -363,16 +409,7 @@ class PostureProblem:
                 "print_time": False, "error_on_fail": False,
             }
             return ca.nlpsol(f"{stage}_ipopt", "ipopt", nlp, opts)
-        opts = {
-            "qpsol": "qrqp",
-            "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False,
-                              "max_iter": 1000},
-            "hessian_approximation": "exact", "convexify_strategy": "regularize", "convexify_margin": 1e-6,
-            "max_iter": options.max_iter, "tol_pr": 1e-8, "tol_du": 1e-8,
-            "print_header": options.verbose, "print_iteration": options.verbose, "print_status": options.verbose,
-            "print_time": False, "error_on_fail": False,
-        }
-        return ca.nlpsol(f"{stage}_sqp", "sqpmethod", nlp, opts)
+        return SqpSolver(nlp, max_iter=options.max_iter, verbose=options.verbose, early_stop=early_stop)
 
     # ------------------------------------------------------------------ solving
     def solve_stage(self, stage: str, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray,
@@ -381,11 +418,13 @@ class PostureProblem:
         solver = self._solvers[stage]
         lbg, ubg = self._g_bounds[stage]
         x0c = np.clip(x0, lbx, ubx)
+        fr = self.free[stage]
         t = time.perf_counter()
         try:
-            sol = solver(x0=x0c, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            sol = solver(x0=x0c[fr], p=np.concatenate([p, x0c[~fr]]), lbx=lbx[fr], ubx=ubx[fr], lbg=lbg, ubg=ubg)
             stats = solver.stats()
-            xs = np.asarray(sol["x"]).ravel()
+            xs = x0c.copy()
+            xs[fr] = np.asarray(sol["x"]).ravel()
             f = float(sol["f"])
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False))

@@ -206,8 +206,8 @@ class Weights:
     w1: float = 1.0     # position violation [1/m^2]
     w2: float = 0.1     # z-axis violation
     w3: float = 0.1     # x-axis violation
-    w4: float = 1.0e3   # ZMP violation [1/m^2]
-    w5: float = 1.0     # friction violation
+    w4: float = 1.0e3   # ZMP violation (L1 penalty of the slack) [1/m]
+    w5: float = 1.0e3   # friction violation (L1 penalty of the slack)
     w6: float = 0.9     # overall effort
     w7: float = 0.1     # joint deviation [1/rad^2]
     w8: float = 0.0     # left-right symmetry [1/rad^2]
