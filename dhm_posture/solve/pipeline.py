@@ -189,20 +189,21 @@ class PosturePredictor:
         if initial is not None:
             starts.append(m.check_q(initial, field_name="initial"))
         key = prob.key
-        if key in self._last_x:
+        if options.warm_start and key in self._last_x:
             starts.append(self._last_x[key][X["q"]])
         for preset in _STARTS:
             q = np.zeros(m.n_dof)
             for name, deg in preset.items():
                 q[m.dof_index(name)] = math.radians(deg)
             starts.append(np.clip(q, m.lower, m.upper))
-        starts = starts[: max(options.starts, 1 + (initial is not None))]
+        starts = starts[: options.starts + (initial is not None) + (options.warm_start and key in self._last_x)]
         stages: list[StageResult] = []
         tol_p, tol_a = options.position_tol, math.radians(options.angle_tol_deg)
 
         def record(s: StageSolution, start: int, ok: bool) -> None:
+            lam = float(prob.evaluate(s.x, p)["lambda_overall"].ravel()[0])
             stages.append(StageResult(s.stage, start, ok, s.return_status, s.iterations, s.wall_time,
-                                      s.objective, s.max_violation))
+                                      s.objective, s.max_violation, lam))
 
         # ---- stage 1: inverse kinematics (forces fixed by bounds)
         best1 = None
@@ -253,15 +254,33 @@ class PosturePredictor:
             worst = max(worst, float(np.max(np.abs(s2.x[X["e"]][0:2] - s2.x[X["e"]][2:4]))))
         stable = s2.max_violation <= 1e-6 and worst <= 1e-5
         record(s2, best1[2], stable)  # type: ignore[index]
-        if not stable:
-            return self._result(prob, s2.x, p, task, sup, stance, options, "infeasible",
-                                "unstable: no posture meeting the targets keeps the ZMP inside the functional "
-                                "stability region with the ground reaction inside the friction cone",
-                                "unstable", stages, t_start)
+        # a stage-2 point that is nearly feasible is a start for stage 3, which decides
+        nearly = s2.max_violation <= 1e-3 and worst <= 1e-5
+        if not (stable or nearly):
+            rows = ev2["stab_in"].ravel()
+            zmp_bad = float(np.max(rows[0:5])) > 1e-5 or ("e" in X and float(
+                np.max(np.abs(s2.x[X["e"]][0:2] - s2.x[X["e"]][2:4]))) > 1e-5)
+            if not zmp_bad and float(np.max(rows[5:8])) > 1e-5:
+                why, code = ("friction: the ground reaction needed for balance lies outside the floor's friction "
+                             f"cone (mu = {stance.mu:g}) or exceeds its torsional friction"), "friction"
+            elif s2.max_violation > 1e-6:
+                why, code = ("friction: no support forces inside their friction cones can hold the posture "
+                             "(constraint violation "
+                             f"{s2.max_violation:.2e})"), "friction"
+            else:
+                why, code = ("unstable: no posture meeting the targets keeps the ZMP inside the functional "
+                             "stability region"), "unstable"
+            return self._result(prob, s2.x, p, task, sup, stance, options, "infeasible", why, code, stages,
+                                t_start)
         # ---- stage 3: effort
         s3 = prob.solve_stage("effort", x2, p, lbx, ubx)
         ok3 = s3.success and s3.max_violation <= 1e-6
         record(s3, best1[2], ok3)  # type: ignore[index]
+        if not ok3 and not stable:
+            return self._result(prob, s3.x, p, task, sup, stance, options, "infeasible",
+                                "friction: no support forces inside their friction cones hold a posture meeting "
+                                f"the targets (constraint violation {s3.max_violation:.2e})", "friction",
+                                stages, t_start)
         if not ok3:
             p_relaxed = self._params(prob, stance, task, sup, options, 1e3)
             s3r = prob.solve_stage("effort", x2, p_relaxed, lbx, ubx)

@@ -409,7 +409,9 @@ class PostureProblem:
                 "print_time": False, "error_on_fail": False,
             }
             return ca.nlpsol(f"{stage}_ipopt", "ipopt", nlp, opts)
-        return SqpSolver(nlp, max_iter=options.max_iter, verbose=options.verbose, early_stop=early_stop)
+        # stages 2 and 3 start from a point that meets the targets: take shorter first steps there
+        return SqpSolver(nlp, max_iter=options.max_iter, verbose=options.verbose, early_stop=early_stop,
+                         step_bound=0.5 if stage == "ik" else 0.2)
 
     # ------------------------------------------------------------------ solving
     def solve_stage(self, stage: str, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray,

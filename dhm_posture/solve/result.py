@@ -26,6 +26,7 @@ class StageResult:
         wall_time_s: wall time [s].
         objective: final objective value.
         max_violation: largest constraint violation at the end.
+        lambda_overall: overall effort at the stage's final point.
     """
 
     stage: str
@@ -36,6 +37,7 @@ class StageResult:
     wall_time_s: float
     objective: float
     max_violation: float
+    lambda_overall: float = float("nan")
 
 
 @dataclass(frozen=True)

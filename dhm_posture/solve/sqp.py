@@ -46,11 +46,12 @@ class SqpSolver:
         min_eig: smallest eigenvalue kept in the convexified Hessian (relative to its largest).
         early_stop: optional test of a feasible iterate that ends the solve successfully (used by
             the stability stage, whose goal is reached as soon as its slacks are zero).
+        step_bound: initial box bound on each component of the step.
     """
 
     def __init__(self, nlp: dict[str, ca.SX], *, max_iter: int = 300, tol_pr: float = 1e-8,
                  tol_du: float = 1e-6, min_eig: float = 1e-6, verbose: bool = False,
-                 early_stop: Callable[[np.ndarray], bool] | None = None) -> None:
+                 early_stop: Callable[[np.ndarray], bool] | None = None, step_bound: float = 0.5) -> None:
         x, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
         self.nx, self.ng = x.numel(), g.numel()
         lam = ca.SX.sym("lam_g", self.ng)
@@ -60,6 +61,7 @@ class SqpSolver:
         self._derivs = ca.Function("derivs", [x, p, lam], [f, ca.gradient(f, x), g, ca.jacobian(g, x), H])
         self.max_iter, self.tol_pr, self.tol_du, self.min_eig, self.verbose = max_iter, tol_pr, tol_du, min_eig, verbose
         self.early_stop = early_stop
+        self.step_bound = step_bound
         hs = ca.Sparsity.dense(self.nx, self.nx)
         As = ca.Sparsity.dense(self.ng, self.nx)
         self._qp = ca.conic("qp", "daqp", {"h": hs, "a": As}, {"error_on_fail": False})
@@ -84,7 +86,7 @@ class SqpSolver:
         x = np.clip(np.asarray(x0, float).ravel(), lbx, ubx)
         lam = np.zeros(self.ng)
         nu = 10.0
-        delta = 0.5          # box step bound (trust radius) on every variable
+        delta = self.step_bound  # box step bound (trust radius) on every variable
         status, success, it = "Maximum_Iterations_Exceeded", False, 0
         f = np.inf
         history: list[float] = []
@@ -146,6 +148,19 @@ class SqpSolver:
                 if np.isfinite(phit) and phit <= phi0 + 1e-4 * alpha * min(dphi, 0.0):
                     accepted = True
                     break
+                if alpha == 1.0:
+                    # second-order correction against the Maratos effect: a least-norm step that
+                    # removes the constraint violation the full step leaves (N&W eq. 18.38)
+                    r = gt - np.clip(gt, lbg, ubg)
+                    rows = np.abs(r) > 0
+                    if rows.any():
+                        corr = np.linalg.lstsq(J[rows], -r[rows], rcond=None)[0]
+                        xs_ = np.clip(x + d + corr, lbx, ubx)
+                        fs_, gs_ = (np.asarray(v).ravel() for v in self._fg(xs_, p))
+                        phis = float(fs_[0]) + nu * self._viol(gs_, lbg, ubg, xs_, lbx, ubx)
+                        if np.isfinite(phis) and phis <= phi0 + 1e-4 * min(dphi, 0.0):
+                            xt, ft, accepted = xs_, fs_, True
+                            break
                 alpha *= 0.5
             if not accepted:
                 if viol <= self.tol_pr and np.abs(d).max() <= 1e-5:
@@ -159,6 +174,8 @@ class SqpSolver:
                 continue
             if alpha == 1.0 and np.abs(d).max() >= 0.99 * delta:
                 delta = min(2.0 * delta, 2.0)
+            elif alpha < 0.25:
+                delta = max(2.0 * alpha * float(np.abs(d).max()), 1e-6)  # the model was poor this far out
             x = xt
             lam = lam + alpha * (lam_qp - lam)
             f = float(ft[0])

@@ -232,6 +232,9 @@ class SolverOptions:
         angle_tol_deg: kinematic axis tolerance [deg].
         max_iter: iteration limit per stage and start.
         starts: how many starting postures to try when a stage fails.
+        warm_start: start from the last solution of the same problem structure first. Faster for
+            sweeps over nearby parameters, but the (local) optimum found then depends on what was
+            solved before; off by default so that results are reproducible.
         verbose: print the solver's iteration log.
     """
 
@@ -243,6 +246,7 @@ class SolverOptions:
     angle_tol_deg: float = 0.5
     max_iter: int = 500
     starts: int = 3
+    warm_start: bool = False
     verbose: bool = False
 
     def __post_init__(self) -> None:

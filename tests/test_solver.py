@@ -1,0 +1,210 @@
+"""Three-stage supported-posture solver: numbers against physics and against each other."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dhm_posture import HumanModel
+from dhm_posture.contact import Cylinder, PlanarRegion, SurfaceError
+from dhm_posture.errors import UnknownSite
+from dhm_posture.solve import (
+    PosturePredictor,
+    PostureResult,
+    SolverOptions,
+    Stance,
+    SupportContact,
+    Target,
+    Task,
+    TaskDefinitionError,
+    predict_posture,
+)
+
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def predictor(male: HumanModel) -> PosturePredictor:
+    return PosturePredictor(male)
+
+
+def table(mu: float = 0.5) -> PlanarRegion:
+    return PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (0.6, 0.6), mu=mu)
+
+
+PUSH = Task("r_palm", Target([0.65, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0])
+
+
+def _check_equilibrium(r: PostureResult, bw: float) -> None:
+    assert r.equilibrium_residual <= 1e-6
+    assert r.equilibrium_margin >= 0.0
+
+
+def test_neutral_stance(predictor: PosturePredictor, male: HumanModel) -> None:
+    r = predictor.predict(None)
+    assert r.feasible, r.reason
+    zmp, com = np.array(r.zmp), np.array(r.com)
+    assert np.linalg.norm(zmp[:2] - com[:2]) <= 1e-3  # no task: the ZMP is the COM's ground projection
+    assert r.fsr_margin_m > 0.02
+    assert abs(zmp[1]) < 1e-3  # symmetric stance
+    _check_equilibrium(r, male.total_mass * G)
+    # both feet carry the weight
+    floor = r.contacts[0]
+    assert floor.site == "l_sole" and 0.3 < floor.normal_force / (male.total_mass * G) < 0.7
+
+
+@pytest.mark.parametrize("target", [
+    Target([0.5, -0.3, 1.0], z_axis=[0, 0, -1]),                     # palm facing down
+    Target([0.45, -0.1, 1.25], z_axis=[0, 1, 0], x_axis=[1, 0, 0]),  # full orientation
+    Target([0.35, -0.35, 0.8]),                                       # position only
+])
+def test_reachable_targets_are_met(predictor: PosturePredictor, target: Target) -> None:
+    r = predictor.predict(Task("r_palm", target))
+    assert r.feasible, r.reason
+    assert r.task_position_error_m <= 1e-3
+    assert r.task_angle_error_deg <= 0.5
+    assert r.fsr_margin_m >= -1e-9
+    # every DOF within its range of motion
+    for name, v in r.joint_angles.items():
+        d = predictor.model.dof(name)
+        assert d.lower - 1e-7 <= v <= d.upper + 1e-7
+
+
+def test_unreachable_target_is_reported(predictor: PosturePredictor) -> None:
+    r = predictor.predict(Task("r_grip", Target([2.2, -0.2, 1.0])))
+    assert r.status == "infeasible" and r.reason_code == "unreachable"
+    assert "unreachable" in r.reason
+    assert r.solve_time_s < 30.0
+    assert r.task_position_error_m > 0.3
+
+
+def test_hand_support_on_a_table(predictor: PosturePredictor, male: HumanModel) -> None:
+    r = predictor.predict(PUSH, supports=[SupportContact("l_palm", table())])
+    assert r.feasible, r.reason
+    hand = next(c for c in r.contacts if c.site == "l_palm")
+    assert hand.normal_force > 5.0  # the support is used
+    assert math.tan(math.radians(hand.friction_angle_deg)) <= hand.mu + 1e-6
+    assert np.allclose(hand.normal, [0, 0, 1])
+    assert hand.position[2] == pytest.approx(0.9, abs=1e-6)  # on the table top
+    _check_equilibrium(r, male.total_mass * G)
+    # stage 3 lowers the effort of the stage-2 point
+    lam = {s.stage: s.lambda_overall for s in r.stages}
+    assert lam["effort"] < lam["stability"]
+
+
+def test_lower_friction_changes_the_solution_and_keeps_the_cone(predictor: PosturePredictor) -> None:
+    hi = predictor.predict(PUSH, supports=[SupportContact("l_palm", table(0.5))])
+    lo = predictor.predict(PUSH, supports=[SupportContact("l_palm", table(0.05))])
+    assert hi.feasible and lo.feasible
+    h_hi = next(c for c in hi.contacts if c.site == "l_palm")
+    h_lo = next(c for c in lo.contacts if c.site == "l_palm")
+    assert h_hi.friction_angle_deg > math.degrees(math.atan(0.05)) + 1.0  # friction was used...
+    assert math.tan(math.radians(h_lo.friction_angle_deg)) <= 0.05 + 1e-6  # ...and is now limited
+    q_hi = np.array(list(hi.joint_angles.values()))
+    q_lo = np.array(list(lo.joint_angles.values()))
+    assert np.abs(q_hi - q_lo).max() > 1e-3  # a different posture
+
+
+def test_infeasible_floor_friction(predictor: PosturePredictor) -> None:
+    task = Task("r_palm", Target([0.55, -0.25, 1.1], z_axis=[1, 0, 0]), force=[60, 0, 0])
+    r = predictor.predict(task, stance=Stance(mu=0.05))  # 60 N > 0.05 x body weight
+    assert r.status == "infeasible" and r.reason_code == "friction"
+
+
+def test_frozen_posture_doubles_task_torques(predictor: PosturePredictor, male: HumanModel) -> None:
+    r = predictor.predict(PUSH)
+    assert r.feasible
+    q = np.array([r.joint_angles[n] for n in male.dof_names])
+    f = -np.asarray(PUSH.force)  # load on the body
+    t0 = male.joint_torques(q, root=r.root)
+    t1 = male.joint_torques(q, root=r.root, site_wrenches={"r_palm": f})
+    t2 = male.joint_torques(q, root=r.root, site_wrenches={"r_palm": 2 * f})
+    assert np.allclose(t2 - t0, 2 * (t1 - t0), atol=1e-9)
+    # the solver's torques are those of its posture under its loads
+    assert np.abs(t1 - np.array([r.torques[n] for n in male.dof_names])).max() > 0  # SRF of the floor foot
+    assert r.lambda_overall > 0
+
+
+def test_cylinder_support(predictor: PosturePredictor) -> None:
+    bar = Cylinder("bar", [0.45, -0.2, 1.0], [0.45, 0.6, 1.0], 0.02, mu=0.6)
+    task = Task("r_palm", Target([0.7, -0.3, 1.0], z_axis=[1, 0, 0]), force=[40, 0, 0])
+    r = predictor.predict(task, supports=[SupportContact("l_palm", bar)])
+    assert r.feasible, r.reason
+    c = next(c for c in r.contacts if c.site == "l_palm")
+    # the contact lies on the cylinder surface and the normal is radial
+    p = np.array(c.position)
+    axis_pt = np.array([0.45, p[1], 1.0])
+    assert np.linalg.norm(p - axis_pt) == pytest.approx(0.02, abs=1e-6)
+    assert np.allclose(np.array(c.normal), (p - axis_pt) / 0.02, atol=1e-6)
+    assert math.tan(math.radians(c.friction_angle_deg)) <= 0.6 + 1e-6
+
+
+CASES = [
+    Task("r_palm", Target([0.5, -0.3, 1.0], z_axis=[0, 0, -1])),
+    Task("r_palm", Target([0.35, -0.35, 0.8])),
+    Task("r_palm", Target([0.55, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0]),
+    Task("r_palm", Target([0.45, -0.2, 0.9], z_axis=[0, 0, -1]), force=[0, 0, -80]),
+    Task("r_grip", Target([0.4, -0.45, 1.3]), force=[0, -30, 20]),
+    Task("r_palm", Target([0.6, -0.2, 1.2], z_axis=[1, 0, 0]), force=[30, 0, 10]),
+    Task("r_palm", Target([0.45, -0.25, 1.05], z_axis=[0, 0, -1]), force=[0, 0, -40]),
+    Task("l_palm", Target([0.5, 0.3, 1.0], z_axis=[0, 0, -1])),
+]
+
+
+def test_ipopt_and_sqp_agree(predictor: PosturePredictor) -> None:
+    """IPOPT solves every case; the SQP backend reaches the same optimum (within 2 %) on >= 5.
+
+    The SQP backend is less robust than IPOPT: on some cases its stability stage does not
+    restore the kinematic constraints (recorded in benchmarks/RESULTS.md); it never reports a
+    posture that violates them.
+    """
+    agree = 0
+    for task in CASES:
+        a = predictor.predict(task, options=SolverOptions(backend="ipopt"))
+        b = predictor.predict(task, options=SolverOptions(backend="sqp"))
+        assert a.feasible, a.reason
+        if b.feasible:
+            assert b.task_position_error_m <= 1e-3 and b.equilibrium_residual <= 1e-6
+            agree += abs(b.lambda_overall - a.lambda_overall) <= 0.02 * a.lambda_overall
+        else:
+            assert b.reason_code in ("friction", "unstable", "solver")
+    assert agree >= 5
+
+
+def test_problems_are_built_once_per_structure(male: HumanModel) -> None:
+    pr = PosturePredictor(male)
+    pr.predict(Task("r_palm", Target([0.5, -0.3, 1.0])))
+    pr.predict(Task("r_palm", Target([0.4, -0.2, 1.1]), force=[10, 0, 0]))
+    assert len(pr._problems) == 1
+    pr.predict(Task("r_palm", Target([0.4, -0.2, 1.1], z_axis=[1, 0, 0])))
+    assert len(pr._problems) == 2
+
+
+def test_result_json_round_trip(predictor: PosturePredictor) -> None:
+    r = predictor.predict(PUSH, supports=[SupportContact("l_palm", table())])
+    back = PostureResult.from_json(r.to_json())
+    assert back.status == r.status and back.lambda_overall == pytest.approx(r.lambda_overall)
+    assert back.contacts[1].force == pytest.approx(r.contacts[1].force)
+    assert back.stages[-1].stage == "effort"
+    assert back.to_json() == r.to_json()
+
+
+def test_bad_input(male: HumanModel) -> None:
+    with pytest.raises(TaskDefinitionError, match="target.position"):
+        Target([0.5, float("nan"), 1.0])
+    with pytest.raises(TaskDefinitionError, match=r"task.force must have shape \(3,\)"):
+        Task("r_palm", Target([0.5, 0, 1]), force=[1, 2])
+    with pytest.raises(UnknownSite, match="r_palm"):
+        predict_posture(male, Task("r_paw", Target([0.5, 0, 1])))
+    with pytest.raises(SurfaceError, match="mu"):
+        PlanarRegion.rectangle("t", [0, 0, 1], [0, 0, 1], [1, 0, 0], (1, 1), mu=-0.1)
+    with pytest.raises(SurfaceError, match="zero-area"):
+        PlanarRegion.rectangle("t", [0, 0, 1], [0, 0, 1], [1, 0, 0], (1, 0))
+    with pytest.raises(TaskDefinitionError, match="mu"):
+        SupportContact("l_palm", table(), mu=-1)
+    with pytest.raises(TaskDefinitionError, match="backend"):
+        SolverOptions(backend="nlopt")  # type: ignore[arg-type]
+    with pytest.raises(TaskDefinitionError, match="root"):
+        predict_posture(male, None, supports=[SupportContact("r_sole", table())])
