@@ -17,12 +17,15 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/dhm-posture model --out demo_output/manikins.json
+	$(PY) examples/02_supported_push.py --out demo_output/supported_push.json
 
 test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[test,bench]"
 	$(PY) benchmarks/bench_model.py
+	$(PY) benchmarks/bench_solver.py
 
 clean:
 	rm -rf $(VENV) demo_output .pytest_cache

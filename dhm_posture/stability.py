@@ -25,8 +25,15 @@ from scipy.spatial import ConvexHull
 
 from dhm_posture.model.human import HumanModel
 
-__all__ = ["sole_corners_local", "convex_hull_2d", "functional_stability_region", "signed_distance",
-           "zmp_on_floor", "ContactPatch", "contact_wrench_margin"]
+__all__ = [
+    "ContactPatch",
+    "contact_wrench_margin",
+    "convex_hull_2d",
+    "functional_stability_region",
+    "signed_distance",
+    "sole_corners_local",
+    "zmp_on_floor",
+]
 
 
 def sole_corners_local(model: HumanModel, side: str) -> np.ndarray:
@@ -68,8 +75,11 @@ def signed_distance(point: Sequence[float], polygon: np.ndarray) -> float:
     return -d if inside else d
 
 
-def zmp_on_floor(force: np.ndarray, moment: np.ndarray, p0: np.ndarray,
-                 normal: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+_UP = np.array([0.0, 0.0, 1.0])
+_UP.setflags(write=False)
+
+
+def zmp_on_floor(force: np.ndarray, moment: np.ndarray, p0: np.ndarray, normal: np.ndarray = _UP) -> np.ndarray:
     """Point of the floor plane where the reaction (``force``, ``moment`` about ``p0``) has no
     tipping moment: ``p0 + n x M / (F . n)``."""
     fn = float(force @ normal)

@@ -3,4 +3,4 @@
 from dhm_posture.contact.forces import FORCE_MODELS, ForceModel
 from dhm_posture.contact.surfaces import Cylinder, PlanarRegion, Surface, SurfaceError
 
-__all__ = ["PlanarRegion", "Cylinder", "Surface", "SurfaceError", "ForceModel", "FORCE_MODELS"]
+__all__ = ["FORCE_MODELS", "Cylinder", "ForceModel", "PlanarRegion", "Surface", "SurfaceError"]

@@ -18,8 +18,15 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-__all__ = ["ForceModel", "FORCE_MODELS", "force_in_contact_frame", "friction_constraints", "force_bounds",
-           "force_initial", "PYRAMID_FACETS"]
+__all__ = [
+    "FORCE_MODELS",
+    "PYRAMID_FACETS",
+    "ForceModel",
+    "force_bounds",
+    "force_in_contact_frame",
+    "force_initial",
+    "friction_constraints",
+]
 
 ForceModel = Literal["polar", "cartesian"]
 FORCE_MODELS: tuple[str, ...] = ("polar", "cartesian")

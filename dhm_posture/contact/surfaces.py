@@ -22,7 +22,7 @@ import numpy as np
 
 from dhm_posture.errors import DhmPostureError
 
-__all__ = ["SurfaceError", "PlanarRegion", "Cylinder", "Surface"]
+__all__ = ["Cylinder", "PlanarRegion", "Surface", "SurfaceError"]
 
 
 class SurfaceError(DhmPostureError, ValueError):
@@ -157,7 +157,7 @@ class PlanarRegion:
         return ("plane", int(self.polygon.shape[0]))
 
     @staticmethod
-    def symbolic_frame(geom: ca.SX | ca.MX, params: ca.SX | ca.MX, n_edges: int):  # noqa: ANN205
+    def symbolic_frame(geom: ca.SX | ca.MX, params: ca.SX | ca.MX, n_edges: int):
         """Target origin, rotation (columns x, y, z) and the region constraints ``A p - b <= 0``."""
         o, x, n = geom[0:3], geom[3:6], geom[6:9]
         y = ca.cross(n, x)
@@ -261,7 +261,7 @@ class Cylinder:
         return ("cylinder", 0)
 
     @staticmethod
-    def symbolic_frame(geom: ca.SX | ca.MX, params: ca.SX | ca.MX, n_edges: int = 0):  # noqa: ANN205, ARG004
+    def symbolic_frame(geom: ca.SX | ca.MX, params: ca.SX | ca.MX, n_edges: int = 0):
         """Target origin, rotation (x = axis, z = radial normal) and no extra region constraints."""
         p1, a, e1, r = geom[0:3], geom[3:6], geom[6:9], geom[9]
         e2 = ca.cross(a, e1)

@@ -2,7 +2,28 @@
 
 from dhm_posture.solve.pipeline import PosturePredictor, predict_posture, root_pose
 from dhm_posture.solve.result import ContactResult, PostureResult, StageResult
-from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Target, Task, TaskDefinitionError, Weights
+from dhm_posture.solve.task import (
+           SolverOptions,
+           Stance,
+           SupportContact,
+           Target,
+           Task,
+           TaskDefinitionError,
+           Weights,
+)
 
-__all__ = ["predict_posture", "PosturePredictor", "root_pose", "PostureResult", "StageResult", "ContactResult",
-           "Task", "Target", "SupportContact", "Stance", "SolverOptions", "Weights", "TaskDefinitionError"]
+__all__ = [
+           "ContactResult",
+           "PosturePredictor",
+           "PostureResult",
+           "SolverOptions",
+           "StageResult",
+           "Stance",
+           "SupportContact",
+           "Target",
+           "Task",
+           "TaskDefinitionError",
+           "Weights",
+           "predict_posture",
+           "root_pose",
+]

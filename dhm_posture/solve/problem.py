@@ -33,13 +33,13 @@ import casadi as ca
 import numpy as np
 
 from dhm_posture.contact.forces import force_in_contact_frame, friction_constraints
-from dhm_posture.contact.surfaces import Cylinder, PlanarRegion
+from dhm_posture.contact.surfaces import PlanarRegion
 from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.sqp import SqpSolver
 from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task
 from dhm_posture.stability import sole_corners_local
 
-__all__ = ["Layout", "PostureProblem", "StageSolution", "structure_key", "STAGES"]
+__all__ = ["STAGES", "Layout", "PostureProblem", "StageSolution", "structure_key"]
 
 STAGES = ("ik", "stability", "effort")
 #: stability inequalities: 4 centre-of-pressure half-planes, unilateral, friction, 2 torsion
@@ -75,7 +75,7 @@ def structure_key(model: HumanModel, stance: Stance, task: Task | None, supports
     t = None if task is None else (task.end_effector, task.target.z_axis is not None, task.target.x_axis is not None)
     s = tuple((c.site, c.surface.structure_key(), bool(c.area_contact)) for c in supports)
     return (id(model), stance.both_feet, stance.root_foot, t, s, options.force_model, options.backend,
-            options.max_iter, options.verbose)
+            options.max_iter, options.verbose, options.jit)
 
 
 @dataclass(frozen=True)
@@ -408,6 +408,8 @@ class PostureProblem:
                           "mu_strategy": "adaptive", "sb": "yes"},
                 "print_time": False, "error_on_fail": False,
             }
+            if options.jit:
+                opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
             return ca.nlpsol(f"{stage}_ipopt", "ipopt", nlp, opts)
         # stages 2 and 3 start from a point that meets the targets: take shorter first steps there
         return SqpSolver(nlp, max_iter=options.max_iter, verbose=options.verbose, early_stop=early_stop,

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
-__all__ = ["StageResult", "ContactResult", "PostureResult", "Status", "REASONS"]
+__all__ = ["REASONS", "ContactResult", "PostureResult", "StageResult", "Status"]
 
 Status = Literal["feasible", "infeasible"]
 #: reason codes of an infeasible result
@@ -139,7 +140,7 @@ class PostureResult:
 
 def _clean(v: Any) -> Any:
     if isinstance(v, float):
-        return v if v == v and v not in (float("inf"), float("-inf")) else None
+        return v if math.isfinite(v) else None
     if isinstance(v, dict):
         return {k: _clean(x) for k, x in v.items()}
     if isinstance(v, list | tuple):

@@ -56,7 +56,7 @@ class SqpSolver:
         self.nx, self.ng = x.numel(), g.numel()
         lam = ca.SX.sym("lam_g", self.ng)
         lag = f + ca.dot(lam, g)
-        H, grad_lag = ca.hessian(lag, x)
+        H, _ = ca.hessian(lag, x)
         self._fg = ca.Function("fg", [x, p], [f, g])
         self._derivs = ca.Function("derivs", [x, p, lam], [f, ca.gradient(f, x), g, ca.jacobian(g, x), H])
         self.max_iter, self.tol_pr, self.tol_du, self.min_eig, self.verbose = max_iter, tol_pr, tol_du, min_eig, verbose

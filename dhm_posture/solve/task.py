@@ -17,7 +17,7 @@ from dhm_posture.contact.forces import FORCE_MODELS, ForceModel
 from dhm_posture.contact.surfaces import Cylinder, PlanarRegion, Surface
 from dhm_posture.errors import DhmPostureError
 
-__all__ = ["TaskDefinitionError", "Target", "Task", "SupportContact", "Stance", "SolverOptions", "Weights"]
+__all__ = ["SolverOptions", "Stance", "SupportContact", "Target", "Task", "TaskDefinitionError", "Weights"]
 
 
 class TaskDefinitionError(DhmPostureError, ValueError):
@@ -235,6 +235,8 @@ class SolverOptions:
         warm_start: start from the last solution of the same problem structure first. Faster for
             sweeps over nearby parameters, but the (local) optimum found then depends on what was
             solved before; off by default so that results are reproducible.
+        jit: compile the stage NLPs to machine code with the system C compiler (IPOPT backend):
+            a one-off build of tens of seconds per problem structure, then faster solves.
         verbose: print the solver's iteration log.
     """
 
@@ -247,6 +249,7 @@ class SolverOptions:
     max_iter: int = 500
     starts: int = 3
     warm_start: bool = False
+    jit: bool = False
     verbose: bool = False
 
     def __post_init__(self) -> None:

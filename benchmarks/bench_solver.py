@@ -1,0 +1,118 @@
+"""Benchmark: the full three-stage solve, ours (IPOPT, CasADi) vs NLopt SLSQP on the same NLPs.
+
+Cases (>= 20 random reachable targets each, seeded):
+  (a) free reach with the right palm, standing on both feet;
+  (b) a 50 N forward push with the right palm while the left palm takes support on a table.
+Ours: ``predict_posture`` with the problems already built (warm: not the first call), IPOPT.
+Peers in the same run, on exactly the same stage NLPs and pipeline: NLopt SLSQP (the paper's
+solver) (i) with central finite-difference gradients, (ii) with CasADi exact gradients.
+Also: the cartesian vs the polar (alpha, beta, m) support-force model, and our SQP backend.
+Goals for (b): median <= 100 ms; >= 20x faster than SLSQP-FD; faster than SLSQP-exact; success
+rate at least as high.
+
+Run: ``.venv/bin/python benchmarks/bench_solver.py [--n 20]`` (needs the ``bench`` extra: nlopt)
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import figure, machine
+from _nlopt_peer import NloptSlsqp
+
+from dhm_posture import HumanModel
+from dhm_posture.contact import PlanarRegion
+from dhm_posture.solve import PosturePredictor, SolverOptions, SupportContact, Target, Task
+from dhm_posture.solve.problem import STAGES
+
+
+def cases(kind: str, n: int, seed: int) -> list[tuple[Task, list[SupportContact]]]:
+    rng = np.random.default_rng(seed)
+    table = PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (0.6, 0.6), mu=0.5)
+    out = []
+    for _ in range(n):
+        if kind == "a":
+            pos = rng.uniform([0.30, -0.40, 0.90], [0.55, -0.10, 1.30])
+            out.append((Task("r_palm", Target(pos)), []))
+        else:
+            pos = rng.uniform([0.50, -0.35, 0.95], [0.65, -0.15, 1.20])
+            out.append((Task("r_palm", Target(pos, z_axis=[1, 0, 0]), force=[50, 0, 0]),
+                        [SupportContact("l_palm", table)]))
+    return out
+
+
+def run(pred: PosturePredictor, todo: list, options: SolverOptions) -> tuple[list[float], int, list[float]]:
+    times, ok, lams = [], 0, []
+    for task, sup in todo:
+        t = time.perf_counter()
+        r = pred.predict(task, supports=sup, options=options)
+        times.append(time.perf_counter() - t)
+        ok += r.feasible
+        lams.append(r.lambda_overall if r.feasible else float("nan"))
+    return times, ok, lams
+
+
+def peer_predictor(model: HumanModel, todo: list, options: SolverOptions, gradients: str) -> PosturePredictor:
+    pred = PosturePredictor(model)
+    task, sup = todo[0]
+    from dhm_posture.solve.task import Stance
+
+    prob = pred.problem(Stance(), task, pred._all_supports(Stance(), sup), options)
+    for stage in STAGES:
+        prob._solvers[stage] = NloptSlsqp(prob.nlps[stage], gradients=gradients)
+    return pred
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=20)
+    ap.add_argument("--peer-n", type=int, default=None, help="cases for the slow peers (default: --n)")
+    args = ap.parse_args()
+    print("machine:", machine())
+    model = HumanModel.from_percentile("male", 50)
+    rows = {}
+    for kind in ("a", "b"):
+        todo = cases(kind, args.n, seed=1 if kind == "a" else 2)
+        peer_todo = todo[: args.peer_n or args.n]
+        configs = {
+            "ours_ipopt_cartesian": (PosturePredictor(model), SolverOptions()),
+            "ours_ipopt_polar": (PosturePredictor(model), SolverOptions(force_model="polar")),
+            "ours_sqp_cartesian": (PosturePredictor(model), SolverOptions(backend="sqp")),
+        }
+        peers = {
+            "nlopt_slsqp_exact": (peer_predictor(model, todo, SolverOptions(starts=1), "exact"),
+                                  SolverOptions(starts=1)),
+            "nlopt_slsqp_fd": (peer_predictor(model, todo, SolverOptions(starts=1), "fd"), SolverOptions(starts=1)),
+        }
+        for name, (pred, opts) in {**configs, **peers}.items():
+            sub = peer_todo if name.startswith("nlopt") else todo
+            t = time.perf_counter()
+            pred.predict(sub[0][0], supports=sub[0][1], options=opts)  # build + warm up
+            build = time.perf_counter() - t
+            times, ok, lams = run(pred, sub, opts)
+            med = statistics.median(times)
+            rows[(kind, name)] = (med, ok / len(sub), build, lams)
+            print(f"({kind}) {name:<22} median {1000 * med:8.1f} ms  success {ok}/{len(sub)}  "
+                  f"first call (build) {build:6.2f} s  median lambda {np.nanmedian(lams):.4f}")
+    for kind in ("a", "b"):
+        ours = rows[(kind, "ours_ipopt_cartesian")]
+        for name, (med, rate, _, _) in ((n, rows[(kind, n)]) for n in
+                                        ("ours_ipopt_cartesian", "ours_ipopt_polar", "ours_sqp_cartesian",
+                                         "nlopt_slsqp_exact", "nlopt_slsqp_fd")):
+            figure("bench_solver", f"{kind}_{name}_median", 1000 * med, "ms",
+                   "<= 100" if (kind, name) == ("b", "ours_ipopt_cartesian") else "", "")
+            figure("bench_solver", f"{kind}_{name}_success_rate", rate, "1", "", "")
+        for peer, goal in (("nlopt_slsqp_fd", ">= 20"), ("nlopt_slsqp_exact", "> 1")):
+            figure("bench_solver", f"{kind}_speedup_vs_{peer}", rows[(kind, peer)][0] / ours[0], "x",
+                   goal if kind == "b" else "", peer)
+
+
+if __name__ == "__main__":
+    main()
