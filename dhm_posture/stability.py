@@ -105,14 +105,13 @@ def _generators(patch: ContactPatch, n_facets: int = 8) -> np.ndarray:
         t1 = np.cross(n, [0.0, 1.0, 0.0])
     t1 /= np.linalg.norm(t1)
     t2 = np.cross(n, t1)
-    cols = []
-    for v in patch.vertices:
-        for k in range(n_facets):
-            a = 2 * math.pi * k / n_facets
-            g = n + patch.mu * (math.cos(a) * t1 + math.sin(a) * t2)
-            g /= np.linalg.norm(g)
-            cols.append(np.concatenate([g, np.cross(v, g)]))
-    return np.array(cols).T
+    a = 2 * math.pi * np.arange(n_facets) / n_facets
+    g = n[None, :] + patch.mu * (np.cos(a)[:, None] * t1[None, :] + np.sin(a)[:, None] * t2[None, :])
+    g /= np.linalg.norm(g, axis=1, keepdims=True)
+    verts = np.asarray(patch.vertices, float)
+    forces = np.tile(g, (len(verts), 1))                      # (k * n_facets, 3)
+    points = np.repeat(verts, n_facets, axis=0)
+    return np.hstack([forces, np.cross(points, forces)]).T
 
 
 def contact_wrench_margin(patches: Sequence[ContactPatch], required_wrench: np.ndarray,

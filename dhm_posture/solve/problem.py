@@ -404,7 +404,7 @@ class PostureProblem:
         if options.backend == "ipopt":
             opts = {
                 "ipopt": {"print_level": 5 if options.verbose else 0, "max_iter": options.max_iter,
-                          "tol": 1e-8, "acceptable_tol": 1e-6, "acceptable_iter": 5,
+                          "tol": 1e-6, "acceptable_tol": 1e-5, "acceptable_iter": 5,
                           "mu_strategy": "adaptive", "sb": "yes"},
                 "print_time": False, "error_on_fail": False,
             }
