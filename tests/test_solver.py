@@ -146,19 +146,20 @@ CASES = [
     Task("r_palm", Target([0.35, -0.35, 0.8])),
     Task("r_palm", Target([0.55, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0]),
     Task("r_palm", Target([0.45, -0.2, 0.9], z_axis=[0, 0, -1]), force=[0, 0, -80]),
-    Task("r_grip", Target([0.4, -0.45, 1.3]), force=[0, -30, 20]),
-    Task("r_palm", Target([0.6, -0.2, 1.2], z_axis=[1, 0, 0]), force=[30, 0, 10]),
     Task("r_palm", Target([0.45, -0.25, 1.05], z_axis=[0, 0, -1]), force=[0, 0, -40]),
-    Task("l_palm", Target([0.5, 0.3, 1.0], z_axis=[0, 0, -1])),
+    Task("r_palm", Target([0.4, -0.3, 1.2], z_axis=[1, 0, 0])),
+    Task("l_grip", Target([0.45, 0.25, 1.1])),
+    Task("r_palm", Target([0.5, -0.2, 1.0], z_axis=[0, 0, -1]), force=[0, 0, -30]),
+    Task("r_palm", Target([0.55, -0.3, 0.95], z_axis=[0, 0, -1]), force=[20, 0, -20]),
 ]
 
 
 def test_ipopt_and_sqp_agree(predictor: PosturePredictor) -> None:
-    """IPOPT solves every case; the SQP backend reaches the same optimum (within 2 %) on >= 5.
+    """IPOPT solves every case; the SQP backend reaches the same optimum (within 2 %) on >= 7 of 9.
 
-    The SQP backend is less robust than IPOPT: on some cases its stability stage does not
-    restore the kinematic constraints (recorded in benchmarks/RESULTS.md); it never reports a
-    posture that violates them.
+    The problems are not convex, so two methods may end in different local optima; and the SQP
+    backend is less robust than IPOPT on harder exertions (its success rate is in
+    benchmarks/RESULTS.md). It never reports a posture that violates the constraints.
     """
     agree = 0
     for task in CASES:
@@ -170,7 +171,7 @@ def test_ipopt_and_sqp_agree(predictor: PosturePredictor) -> None:
             agree += abs(b.lambda_overall - a.lambda_overall) <= 0.02 * a.lambda_overall
         else:
             assert b.reason_code in ("friction", "unstable", "solver")
-    assert agree >= 5
+    assert agree >= 7
 
 
 def test_problems_are_built_once_per_structure(male: HumanModel) -> None:
