@@ -209,3 +209,19 @@ def test_bad_input(male: HumanModel) -> None:
         SolverOptions(backend="nlopt")  # type: ignore[arg-type]
     with pytest.raises(TaskDefinitionError, match="root"):
         predict_posture(male, None, supports=[SupportContact("r_sole", table())])
+
+
+def test_seated_posture_takes_the_weight_on_the_seat(predictor: PosturePredictor, male: HumanModel) -> None:
+    """Sitting as in Selvan & Sen sec. 4.2: the pelvis reaches the seat, which becomes a support."""
+    from dhm_posture.solve import Weights
+
+    seat = PlanarRegion.rectangle("seat", [-0.40, 0.0, 0.45], [0, 0, 1], [1, 0, 0], (0.40, 0.40), mu=0.6)
+    r = predictor.predict(None, supports=[SupportContact("pelvis_seat", seat)],
+                          options=SolverOptions(weights=Weights.symmetric()))
+    assert r.feasible, r.reason
+    bw = male.total_mass * G
+    s = next(c for c in r.contacts if c.site == "pelvis_seat")
+    assert s.normal_force > 0.5 * bw            # the seat carries most of the weight
+    assert s.position[2] == pytest.approx(0.45, abs=1e-6)
+    assert math.degrees(r.joint_angles["r_hip_flexion"]) > 45
+    _check_equilibrium(r, bw)

@@ -203,9 +203,9 @@ class Weights:
     joint-deviation term added to stage 1 and 2 to make them well posed (not in the paper).
     """
 
-    w1: float = 1.0     # position violation [1/m^2]
-    w2: float = 0.1     # z-axis violation
-    w3: float = 0.1     # x-axis violation
+    w1: float = 100.0   # position violation [1/m^2]
+    w2: float = 10.0    # z-axis violation
+    w3: float = 10.0    # x-axis violation
     w4: float = 1.0e3   # ZMP violation (L1 penalty of the slack) [1/m]
     w5: float = 1.0e3   # friction violation (L1 penalty of the slack)
     w6: float = 0.9     # overall effort
