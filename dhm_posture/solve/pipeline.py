@@ -109,7 +109,7 @@ class PosturePredictor:
         p[P["fsr"]] = stance.fsr_factor
         p[P["lambda_max"]] = lambda_max
         w = options.weights
-        p[P["weights"]] = [w.w1, w.w2, w.w3, w.w4, w.w5, w.w6, w.w7, w.w8, w.w_reg]
+        p[P["weights"]] = [w.w1, w.w2, w.w3, w.w4, w.w5, w.w6, w.w7, w.w8, w.w_reg, w.w_reg_stability]
         if task is not None:
             p[P["t_pos"]] = task.target.position
             if task.target.z_axis is not None:

@@ -138,7 +138,7 @@ class PostureProblem:
         P.add("fsr", 1)
         P.add("lambda_max", 1)
         P.add("q_nom", n)
-        P.add("weights", 9)
+        P.add("weights", 10)
         if task is not None:
             P.add("t_pos", 3)
             P.add("t_z", 9)   # z, and two unit vectors orthogonal to it
@@ -155,7 +155,7 @@ class PostureProblem:
         T = ca.reshape(p[P["T_root"]], 4, 4)
         h = p[P["floor_h"]]
         w = p[P["weights"]]
-        w1, w2, w3, w4, w5, w6, w7, w8, wreg = (w[k] for k in range(9))
+        w1, w2, w3, w4, w5, w6, w7, w8, wreg, wreg2 = (w[k] for k in range(10))
         q_nom = p[P["q_nom"]]
         bw = model.total_mass * _G
 
@@ -325,7 +325,7 @@ class PostureProblem:
         sym = sum((2 * (q[a] - q[b]) ** 2 for a, b in pairs), ca.SX(0))
 
         z1 = sum(z1_terms, ca.SX(0)) + wreg * dev
-        z2 = sum(viol, ca.SX(0)) + wreg * (dev + force_reg + reg_extra)
+        z2 = sum(viol, ca.SX(0)) + wreg2 * (dev + force_reg + reg_extra)
         # the tiny hull-weight term only removes the null space of the weights (not in the paper)
         z3 = w6 * lam_o + w7 * dev + w8 * sym + 1e-6 * reg_extra
 

@@ -200,18 +200,20 @@ class Weights:
 
     Defaults are the paper's generic-task values w6 = 0.9, w7 = 0.1, w8 = 0; use
     :meth:`symmetric` (0.8, 0.1, 0.1) for symmetric tasks such as sitting. ``w_reg`` is a small
-    joint-deviation term added to stage 1 and 2 to make them well posed (not in the paper).
+    joint-deviation term added to stage 1 (``w_reg``) and stage 2 (``w_reg_stability``) to make them
+    well posed (not in the paper).
     """
 
-    w1: float = 100.0   # position violation [1/m^2]
-    w2: float = 10.0    # z-axis violation
-    w3: float = 10.0    # x-axis violation
+    w1: float = 1.0     # position violation [1/m^2]
+    w2: float = 0.1     # z-axis violation
+    w3: float = 0.1     # x-axis violation
     w4: float = 1.0e3   # ZMP violation (L1 penalty of the slack) [1/m]
     w5: float = 1.0e3   # friction violation (L1 penalty of the slack)
     w6: float = 0.9     # overall effort
     w7: float = 0.1     # joint deviation [1/rad^2]
     w8: float = 0.0     # left-right symmetry [1/rad^2]
-    w_reg: float = 1.0e-4
+    w_reg: float = 1.0e-6            # stage 1 (small: it must not pull the IK off the targets)
+    w_reg_stability: float = 1.0e-4  # stage 2 (makes the feasibility problem well posed)
 
     @classmethod
     def symmetric(cls) -> Weights:
