@@ -203,6 +203,11 @@ class HumanModel:
         i = self.segment_index(root)
         return Ts[:, 4 * i: 4 * i + 4].copy()
 
+    def _inputs(self, q: Sequence[float] | np.ndarray, root: str,
+                T_root: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Checked joint angles and root pose (default: the neutral stance pose of ``root``)."""
+        return self.check_q(q), (self.neutral_root_pose(root) if T_root is None else _check_pose(T_root))
+
     def segment_poses(self, q: Sequence[float] | np.ndarray, *, root: str = "pelvis",
                       T_root: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """World pose (4x4) of every segment for joint angles ``q`` [rad].
@@ -212,24 +217,21 @@ class HumanModel:
             root: the segment whose pose is given.
             T_root: its world pose; default :meth:`neutral_root_pose` of ``root``.
         """
-        qv = self.check_q(q)
-        T0 = self.neutral_root_pose(root) if T_root is None else _check_pose(T_root)
+        qv, T0 = self._inputs(q, root, T_root)
         Ts = np.asarray(self.functions(root).fk(qv, T0))
         return {n: Ts[:, 4 * i: 4 * i + 4] for i, n in enumerate(self.segment_names)}
 
     def site_poses(self, q: Sequence[float] | np.ndarray, *, root: str = "pelvis",
                    T_root: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """World pose (4x4) of every contact site for joint angles ``q`` [rad]."""
-        qv = self.check_q(q)
-        T0 = self.neutral_root_pose(root) if T_root is None else _check_pose(T_root)
+        qv, T0 = self._inputs(q, root, T_root)
         Ts = np.asarray(self.functions(root).sites(qv, T0))
         return {n: Ts[:, 4 * i: 4 * i + 4] for i, n in enumerate(self.site_names)}
 
     def center_of_mass(self, q: Sequence[float] | np.ndarray, *, root: str = "pelvis",
                        T_root: np.ndarray | None = None) -> np.ndarray:
         """Whole-body centre of mass [m] in the world frame."""
-        qv = self.check_q(q)
-        T0 = self.neutral_root_pose(root) if T_root is None else _check_pose(T_root)
+        qv, T0 = self._inputs(q, root, T_root)
         return np.asarray(self.functions(root).com(qv, T0)).reshape(3)
 
     def joint_torques(self, q: Sequence[float] | np.ndarray, *, root: str = "pelvis",
@@ -244,8 +246,7 @@ class HumanModel:
             site_wrenches: per site name, a world force (3 values, [N]) or force and moment
                 (6 values, [N] and [N m] about the site origin) applied to the body.
         """
-        qv = self.check_q(q)
-        T0 = self.neutral_root_pose(root) if T_root is None else _check_pose(T_root)
+        qv, T0 = self._inputs(q, root, T_root)
         W = self.wrench_matrix(site_wrenches or {})
         return np.asarray(self.functions(root).torques(qv, T0, W)).reshape(-1)
 
