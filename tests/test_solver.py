@@ -225,3 +225,13 @@ def test_seated_posture_takes_the_weight_on_the_seat(predictor: PosturePredictor
     assert s.position[2] == pytest.approx(0.45, abs=1e-6)
     assert math.degrees(r.joint_angles["r_hip_flexion"]) > 45
     _check_equilibrium(r, bw)
+
+
+def test_strength_limit(predictor: PosturePredictor) -> None:
+    ok = predictor.predict(PUSH, options=SolverOptions(lambda_max=0.25))
+    assert ok.feasible
+    assert max(ok.lambda_dof.values()) <= 0.25 + 1e-6  # every component within the limit
+    weak = predictor.predict(PUSH, options=SolverOptions(lambda_max=0.1))
+    assert weak.status == "infeasible" and weak.reason_code == "over-strength"
+    assert "r_shoulder_flexion" in weak.reason or "strength of" in weak.reason
+    assert max(weak.lambda_dof.values()) > 0.1

@@ -288,7 +288,7 @@ class PosturePredictor:
                 lam = prob.evaluate(s3r.x, p_relaxed)["lambda_dof"].ravel()
                 worst = int(np.argmax(lam))
                 return self._result(prob, s3r.x, p_relaxed, task, sup, stance, options, "infeasible",
-                                    f"over-strength: the best stable posture needs {lam[worst]:.2f} x the "
+                                    f"over-strength: the least-effort stable posture needs {lam[worst]:.2f} x the "
                                     f"strength of {m.dof_names[worst]} (limit {options.lambda_max:g})",
                                     "over-strength", stages, t_start)
             return self._result(prob, s3.x, p, task, sup, stance, options, "infeasible",

@@ -319,7 +319,11 @@ class PostureProblem:
         cap_pos = ca.DM([d.tau_pos for d in model.skeleton.dofs])
         cap_neg = ca.DM([d.tau_neg for d in model.skeleton.dofs])
         lmax = p[P["lambda_max"]]
-        g_strength = ca.vertcat(tau / cap_pos - lmax, -tau / cap_neg - lmax)
+        # strength as one two-sided row per DOF: -cap_neg <= tau / lambda_max <= cap_pos (scaled)
+        cap_mid = 0.5 * (cap_pos + cap_neg)
+        g_strength = tau / (lmax * cap_mid)
+        str_lb = -np.asarray(cap_neg / cap_mid).ravel()
+        str_ub = np.asarray(cap_pos / cap_mid).ravel()
         dev = ca.sumsqr(q - q_nom)
         pairs = [(model.dof_index(d), model.dof_index("l_" + d[2:])) for d in model.dof_names if d.startswith("r_")]
         sym = sum((2 * (q[a] - q[b]) ** 2 for a, b in pairs), ca.SX(0))
@@ -339,7 +343,7 @@ class PostureProblem:
             "stability": [(region, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0), (fric, -np.inf, 0.0),
                           (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0)],
             "effort": [(region, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0), (fric, -np.inf, 0.0),
-                       (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0), (g_strength, -np.inf, 0.0)],
+                       (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0), (g_strength, str_lb, str_ub)],
         }
         objectives = {"ik": z1, "stability": z2, "effort": z3}
         self._g_bounds: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -360,8 +364,8 @@ class PostureProblem:
         self.free = free
         for stage in STAGES:
             g = ca.vertcat(*[e for e, _, _ in groups[stage]])
-            lb = np.concatenate([np.full(e.numel(), lo) for e, lo, _ in groups[stage]])
-            ub = np.concatenate([np.full(e.numel(), hi) for e, _, hi in groups[stage]])
+            lb = np.concatenate([np.broadcast_to(np.asarray(lo, float), (e.numel(),)) for e, lo, _ in groups[stage]])
+            ub = np.concatenate([np.broadcast_to(np.asarray(hi, float), (e.numel(),)) for e, _, hi in groups[stage]])
             self._g_bounds[stage] = (lb, ub)
             idx_f, idx_x = np.flatnonzero(free[stage]), np.flatnonzero(~free[stage])
             xs = ca.SX.sym("x", idx_f.size)
