@@ -276,11 +276,6 @@ class PosturePredictor:
         s3 = prob.solve_stage("effort", x2, p, lbx, ubx)
         ok3 = s3.success and s3.max_violation <= 1e-6
         record(s3, best1[2], ok3)  # type: ignore[index]
-        if not ok3 and not stable:
-            return self._result(prob, s3.x, p, task, sup, stance, options, "infeasible",
-                                "friction: no support forces inside their friction cones hold a posture meeting "
-                                f"the targets (constraint violation {s3.max_violation:.2e})", "friction",
-                                stages, t_start)
         if not ok3:
             p_relaxed = self._params(prob, stance, task, sup, options, 1e3)
             s3r = prob.solve_stage("effort", x2, p_relaxed, lbx, ubx)
@@ -291,6 +286,11 @@ class PosturePredictor:
                                     f"over-strength: the least-effort stable posture needs {lam[worst]:.2f} x the "
                                     f"strength of {m.dof_names[worst]} (limit {options.lambda_max:g})",
                                     "over-strength", stages, t_start)
+            if not stable:
+                return self._result(prob, s3.x, p, task, sup, stance, options, "infeasible",
+                                    "friction: no support forces inside their friction cones hold a posture "
+                                    f"meeting the targets (constraint violation {s3.max_violation:.2e})",
+                                    "friction", stages, t_start)
             return self._result(prob, s3.x, p, task, sup, stance, options, "infeasible",
                                 f"solver: the effort stage failed ({s3.return_status})", "solver", stages, t_start)
         self._last_x[key] = s3.x
