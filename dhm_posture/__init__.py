@@ -11,6 +11,17 @@ from dhm_posture.errors import (
     UnknownSite,
 )
 from dhm_posture.model import Anthropometry, HumanModel, Posture
+from dhm_posture.solve import (
+    PosturePredictor,
+    PostureResult,
+    SolverOptions,
+    Stance,
+    SupportContact,
+    Target,
+    Task,
+    TaskDefinitionError,
+    predict_posture,
+)
 
 __version__ = "0.1.0"
 
@@ -22,9 +33,18 @@ __all__ = [
     "ModelDefinitionError",
     "Posture",
     "PostureError",
+    "PosturePredictor",
+    "PostureResult",
+    "SolverOptions",
+    "Stance",
+    "SupportContact",
+    "Target",
+    "Task",
+    "TaskDefinitionError",
     "UnknownJoint",
     "UnknownName",
     "UnknownSegment",
     "UnknownSite",
     "__version__",
+    "predict_posture",
 ]

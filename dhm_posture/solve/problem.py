@@ -307,7 +307,8 @@ class PostureProblem:
         g_stab.append((FvMv - mu_f * rho * Fv**2) / (bw**2 * rho))
         g_stab.append((-FvMv - mu_f * rho * Fv**2) / (bw**2 * rho))
         stab_rows = ca.vertcat(*g_stab)
-        assert stab_rows.numel() == N_STAB
+        if stab_rows.numel() != N_STAB:  # internal invariant: the slack layout depends on it
+            raise RuntimeError(f"stability rows: {stab_rows.numel()} != {N_STAB}")
         g_stab = [stab_rows - slack]
         force_reg = sum((ca.sumsqr(x[X[f"f{i}"]]) for i in range(len(supports))), ca.SX(0)) \
             if self.force_model == "cartesian" else ca.SX(0)
