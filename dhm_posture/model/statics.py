@@ -104,7 +104,8 @@ def effort_expressions(skeleton: Skeleton, tau: ca.SX) -> tuple[ca.SX, ca.SX, ca
     cap_pos = np.array([d.tau_pos for d in skeleton.dofs])
     cap_neg = np.array([d.tau_neg for d in skeleton.dofs])
     lam = ca.if_else(tau >= 0, tau / ca.DM(cap_pos), -tau / ca.DM(cap_neg))
-    sq = lam**2
+    # lambda^2 = tau^2 / cap^2 with the branch only selecting a constant: cheaper second derivatives
+    sq = tau**2 * ca.if_else(tau >= 0, ca.DM(1.0 / cap_pos**2), ca.DM(1.0 / cap_neg**2))
     per_joint = []
     total = ca.SX(0)
     for j in skeleton.joints:

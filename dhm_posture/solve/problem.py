@@ -377,6 +377,9 @@ class PostureProblem:
             for k, i in enumerate(idx_x):
                 x_full[int(i)] = xf[k]
             fs, gs = ca.substitute([objectives[stage], g], [x], [x_full])
+            # the kinematics is inlined once per Function call (sites, fk, joint loads): merge the
+            # common subexpressions before CasADi differentiates the NLP
+            fs, gs = ca.cse([fs, gs])
             nlp = {"x": xs, "p": ca.vertcat(p, xf), "f": fs, "g": gs}
             self.nlps[stage] = nlp
             stop = None
