@@ -235,3 +235,14 @@ def test_strength_limit(predictor: PosturePredictor) -> None:
     assert weak.status == "infeasible" and weak.reason_code == "over-strength"
     assert "r_shoulder_flexion" in weak.reason or "strength of" in weak.reason
     assert max(weak.lambda_dof.values()) > 0.1
+
+
+def test_single_leg_stance_keeps_the_zmp_in_the_root_sole(predictor: PosturePredictor, male: HumanModel) -> None:
+    r = predictor.predict(None, stance=Stance(both_feet=False))
+    assert r.feasible, r.reason
+    foot = np.array(r.segment_frames["r_foot"])
+    zmp = np.array(r.zmp)
+    assert np.linalg.norm(zmp[:2] - np.array(r.com)[:2]) <= 1e-3
+    assert abs(zmp[1] - foot[1, 3]) < 0.02          # under the standing foot
+    assert r.fsr_margin_m > 0 and len(r.base_of_support) == 4
+    _check_equilibrium(r, male.total_mass * G)
