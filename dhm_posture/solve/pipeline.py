@@ -201,7 +201,7 @@ class PosturePredictor:
         tol_p, tol_a = options.position_tol, math.radians(options.angle_tol_deg)
 
         def record(s: StageSolution, start: int, ok: bool) -> None:
-            lam = float(prob.evaluate(s.x, p)["lambda_overall"].ravel()[0])
+            lam = float(prob.lambda_overall(s.x, p))
             stages.append(StageResult(s.stage, start, ok, s.return_status, s.iterations, s.wall_time,
                                       s.objective, s.max_violation, lam))
 
@@ -300,7 +300,7 @@ class PosturePredictor:
     def _kin_errors(self, prob: PostureProblem, x: np.ndarray, p: np.ndarray, task: Task | None,
                     supports: tuple[SupportContact, ...]) -> tuple[float, float]:
         m = self.model
-        T = np.asarray(prob.evaluate(x, p)["T_sites"])
+        T = np.asarray(prob.site_frames(x, p))
         names = m.site_names
 
         def pose(name: str) -> tuple[np.ndarray, np.ndarray]:

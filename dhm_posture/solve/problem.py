@@ -403,6 +403,9 @@ class PostureProblem:
             outs[f"cop{i}"] = cw
         self.report_names = list(outs)
         self.report = ca.Function("report", [x, p], list(outs.values()), ["x", "p"], self.report_names)
+        # small functions for the pipeline's checks between stages (cheaper than the full report)
+        self.lambda_overall = ca.Function("lambda_overall", [x, p], [lam_o])
+        self.site_frames = ca.Function("site_frames", [x, p], [Tsites])
         self.n_x = X.size
         self.n_p = P.size
 
