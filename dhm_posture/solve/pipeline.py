@@ -17,6 +17,7 @@ from dhm_posture.contact.forces import force_bounds, force_initial
 from dhm_posture.contact.surfaces import Cylinder, PlanarRegion
 from dhm_posture.errors import PostureError
 from dhm_posture.model.human import HumanModel
+from dhm_posture.model.statics import GRAVITY
 from dhm_posture.solve.problem import PostureProblem, StageSolution, structure_key
 from dhm_posture.solve.result import ContactResult, PostureResult, StageResult
 from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task, TaskDefinitionError
@@ -32,7 +33,7 @@ from dhm_posture.stability import (
 
 __all__ = ["PosturePredictor", "predict_posture", "root_pose"]
 
-_G = 9.81
+_G = float(-GRAVITY[2])  # [m/s^2], the model's gravity
 _STARTS: tuple[dict[str, float], ...] = (
     {},
     {"lumbar_flexion": 15, "thoracic_flexion": 10, "r_shoulder_flexion": 45, "l_shoulder_flexion": 45,

@@ -35,6 +35,7 @@ import numpy as np
 from dhm_posture.contact.forces import force_in_contact_frame, friction_constraints
 from dhm_posture.contact.surfaces import PlanarRegion
 from dhm_posture.model.human import HumanModel
+from dhm_posture.model.statics import GRAVITY
 from dhm_posture.solve.sqp import SqpSolver
 from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task
 from dhm_posture.stability import sole_corners_local
@@ -46,7 +47,7 @@ STAGES = ("ik", "stability", "effort")
 N_STAB = 8
 _ZMP_ROWS = slice(0, 5)
 _FRICTION_ROWS = slice(5, 8)
-_G = 9.81
+_G = float(-GRAVITY[2])  # [m/s^2], the model's gravity
 
 
 class Layout:
