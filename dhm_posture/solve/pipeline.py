@@ -216,7 +216,9 @@ class PosturePredictor:
             for i in range(len(sup)):
                 fixed[X[f"p{i}"]] = False
             lb1[fixed], ub1[fixed] = x0[fixed], x0[fixed]
-            s1 = prob.solve_stage("ik", x0, p, lb1, ub1)
+            s1 = self._lm_ik(prob, x0, p, lb1, ub1)
+            if s1 is None:
+                s1 = prob.solve_stage("ik", x0, p, lb1, ub1)
             err_p, err_a = self._kin_errors(prob, s1.x, p, task, sup)
             ok = err_p <= tol_p and err_a <= tol_a and s1.max_violation <= 1e-6
             record(s1, k, ok)
@@ -296,6 +298,43 @@ class PosturePredictor:
                                 f"solver: the effort stage failed ({s3.return_status})", "solver", stages, t_start)
         self._last_x[key] = s3.x
         return self._result(prob, s3.x, p, task, sup, stance, options, "feasible", "", "", stages, t_start)
+
+    def _lm_ik(self, prob: PostureProblem, x0: np.ndarray, p: np.ndarray, lb: np.ndarray,
+               ub: np.ndarray, max_iter: int = 60) -> StageSolution | None:
+        """Projected Levenberg-Marquardt on the stage-1 residuals (CasADi Jacobians).
+
+        A cheap first try at stage 1; ``None`` (IPOPT then solves the stage) unless it meets the
+        targets to 1e-9 and keeps every bound and region constraint.
+        """
+        t = time.perf_counter()
+        idx = prob.ik_index
+        x = np.clip(x0, lb, ub)
+        mu = 1e-3
+        ev = prob.ik_residual_fast  # buffers are reused: copy what is kept
+        r, J, _ = (v.copy() for v in ev(x, p))
+        r = r.ravel()
+        cost = float(r @ r)
+        it = 0
+        for it in range(1, max_iter + 1):
+            if cost <= 1e-18:
+                break
+            A = J.T @ J
+            step = np.linalg.solve(A + mu * (np.diag(np.diag(A)) + 1e-9 * np.eye(A.shape[0])), -J.T @ r)
+            xt = x.copy()
+            xt[idx] = np.clip(x[idx] + step, lb[idx], ub[idx])
+            rt, Jt, _ = (v.copy() for v in ev(xt, p))
+            rt = rt.ravel()
+            ct = float(rt @ rt)
+            if ct < cost:
+                x, r, J, cost, mu = xt, rt, Jt, ct, max(mu / 3, 1e-9)
+            else:
+                mu *= 4
+                if mu > 1e8:
+                    break
+        region = ev(x, p)[2].ravel()
+        if cost > 1e-12 or (region.size and region.max() > 0):
+            return None
+        return StageSolution("ik", x, cost, True, "LM_Converged", it, time.perf_counter() - t, 0.0)
 
     # ------------------------------------------------------------------ evaluation
     def _kin_errors(self, prob: PostureProblem, x: np.ndarray, p: np.ndarray, task: Task | None,

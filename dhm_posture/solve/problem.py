@@ -34,6 +34,7 @@ import numpy as np
 
 from dhm_posture.contact.forces import force_in_contact_frame, friction_constraints
 from dhm_posture.contact.surfaces import PlanarRegion
+from dhm_posture.model.functions import FastEvaluator
 from dhm_posture.model.human import HumanModel
 from dhm_posture.model.statics import GRAVITY
 from dhm_posture.solve.sqp import SqpSolver
@@ -174,6 +175,7 @@ class PostureProblem:
 
         cols = [ca.SX.zeros(6, 1) for _ in names]
         z1_terms = []
+        res_terms: list[ca.SX] = []   # the same violations as a residual vector (for the LM pre-solve)
         g_region: list[ca.SX] = []
         g_kin_eq: list[ca.SX] = []
         g_kin_ineq: list[ca.SX] = []   # <= 0
@@ -184,15 +186,18 @@ class PostureProblem:
             Eo, ER = site(task.end_effector)
             tpos = p[P["t_pos"]]
             z1_terms.append(w1 * ca.sumsqr(Eo - tpos))
+            res_terms.append(ca.sqrt(w1) * (Eo - tpos))
             g_kin_eq.append(Eo - tpos)
             tz = p[P["t_z"]]
             tx = p[P["t_x"]]
             if self.task_z:
                 z1_terms.append(w2 * ca.sumsqr(ER[:, 2] - tz[0:3]))
+                res_terms.append(ca.sqrt(w2) * (ER[:, 2] - tz[0:3]))
                 g_kin_eq.append(ca.vertcat(ca.dot(ER[:, 2], tz[3:6]), ca.dot(ER[:, 2], tz[6:9])))
                 g_kin_ineq.append(0.5 - ca.dot(ER[:, 2], tz[0:3]))
             if self.task_x:
                 z1_terms.append(w3 * ca.sumsqr(ER[:, 0] - tx[0:3]))
+                res_terms.append(ca.sqrt(w3) * (ER[:, 0] - tx[0:3]))
                 if self.task_z:
                     g_kin_eq.append(ca.dot(ER[:, 0], ca.cross(tz[0:3], tx[0:3])))
                 else:
@@ -212,6 +217,7 @@ class PostureProblem:
             n_edges = c.surface.polygon.shape[0] if isinstance(c.surface, PlanarRegion) else 0
             o_t, R_t, region = type(c.surface).symbolic_frame(geom, pi, n_edges)
             z1_terms.append(w1 * ca.sumsqr(So - o_t) + w2 * ca.sumsqr(SR[:, 2] + R_t[:, 2]))
+            res_terms.append(ca.vertcat(ca.sqrt(w1) * (So - o_t), ca.sqrt(w2) * (SR[:, 2] + R_t[:, 2])))
             g_kin_eq.append(So - o_t)
             g_kin_eq.append(ca.vertcat(ca.dot(SR[:, 2], R_t[:, 0]), ca.dot(SR[:, 2], R_t[:, 1])))
             g_kin_ineq.append(0.5 + ca.dot(SR[:, 2], R_t[:, 2]))
@@ -406,6 +412,13 @@ class PostureProblem:
         self.report = ca.Function("report", [x, p], list(outs.values()), ["x", "p"], self.report_names)
         # small functions for the pipeline's checks between stages (cheaper than the full report)
         self.lambda_overall = ca.Function("lambda_overall", [x, p], [lam_o])
+        res = ca.vertcat(*res_terms) if res_terms else ca.SX(0, 1)
+        ik_idx = np.flatnonzero(self.free["ik"])
+        self.ik_index = ik_idx
+        xr = ca.vertcat(*[x[int(i)] for i in ik_idx])
+        self.ik_residual = ca.Function("ik_residual", [x, p], [ca.densify(res), ca.densify(ca.jacobian(res, xr)),
+                                                               ca.densify(vc(g_region))])
+        self.ik_residual_fast = FastEvaluator(self.ik_residual)
         self.site_frames = ca.Function("site_frames", [x, p], [Tsites])
         self.n_x = X.size
         self.n_p = P.size
