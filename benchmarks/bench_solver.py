@@ -3,9 +3,10 @@
 Cases (>= 20 random reachable targets each, seeded):
   (a) free reach with the right palm, standing on both feet;
   (b) a 50 N forward push with the right palm while the left palm takes support on a table.
-Ours: ``predict_posture`` with the problems already built (warm: not the first call), IPOPT.
-Peers in the same run, on exactly the same stage NLPs and pipeline: NLopt SLSQP (the paper's
-solver) (i) with central finite-difference gradients, (ii) with CasADi exact gradients.
+Ours: ``predict_posture`` with the problems already built (warm: not the first call), IPOPT, with
+the Levenberg-Marquardt pre-solve of stage 1. Peers in the same run, on exactly the same stage
+NLPs and pipeline: NLopt SLSQP (the paper's solver) for every stage, (i) with central
+finite-difference gradients, (ii) with CasADi exact gradients.
 Also: the cartesian vs the polar (alpha, beta, m) support-force model, and our SQP backend.
 Goals for (b): median <= 100 ms; >= 20x faster than SLSQP-FD; faster than SLSQP-exact; success
 rate at least as high.
@@ -87,9 +88,11 @@ def main() -> None:
             "ours_sqp_cartesian": (PosturePredictor(model), SolverOptions(backend="sqp")),
         }
         peers = {
-            "nlopt_slsqp_exact": (peer_predictor(model, todo, SolverOptions(starts=1), "exact"),
-                                  SolverOptions(starts=1)),
-            "nlopt_slsqp_fd": (peer_predictor(model, todo, SolverOptions(starts=1), "fd"), SolverOptions(starts=1)),
+            # the paper's set-up: SLSQP for every stage (no LM pre-solve of stage 1), one start
+            "nlopt_slsqp_exact": (peer_predictor(model, todo, SolverOptions(starts=1, lm_ik=False), "exact"),
+                                  SolverOptions(starts=1, lm_ik=False)),
+            "nlopt_slsqp_fd": (peer_predictor(model, todo, SolverOptions(starts=1, lm_ik=False), "fd"),
+                               SolverOptions(starts=1, lm_ik=False)),
         }
         for name, (pred, opts) in {**configs, **peers}.items():
             sub = peer_todo if name.startswith("nlopt") else todo

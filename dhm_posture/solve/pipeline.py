@@ -216,7 +216,7 @@ class PosturePredictor:
             for i in range(len(sup)):
                 fixed[X[f"p{i}"]] = False
             lb1[fixed], ub1[fixed] = x0[fixed], x0[fixed]
-            s1 = self._lm_ik(prob, x0, p, lb1, ub1)
+            s1 = self._lm_ik(prob, x0, p, lb1, ub1) if options.lm_ik else None
             if s1 is None:
                 s1 = prob.solve_stage("ik", x0, p, lb1, ub1)
             err_p, err_a = self._kin_errors(prob, s1.x, p, task, sup)

@@ -237,6 +237,8 @@ class SolverOptions:
         warm_start: start from the last solution of the same problem structure first. Faster for
             sweeps over nearby parameters, but the (local) optimum found then depends on what was
             solved before; off by default so that results are reproducible.
+        lm_ik: try a projected Levenberg-Marquardt on the stage-1 residuals before the NLP solver
+            (much cheaper when it meets the targets; the NLP solver runs when it does not).
         jit: compile the stage NLPs to machine code with the system C compiler (IPOPT backend):
             a one-off build of tens of seconds per problem structure, then faster solves.
         verbose: print the solver's iteration log.
@@ -251,6 +253,7 @@ class SolverOptions:
     max_iter: int = 500
     starts: int = 3
     warm_start: bool = False
+    lm_ik: bool = True
     jit: bool = False
     verbose: bool = False
 
