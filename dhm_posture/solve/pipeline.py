@@ -206,15 +206,12 @@ class PosturePredictor:
             stages.append(StageResult(s.stage, start, ok, s.return_status, s.iterations, s.wall_time,
                                       s.objective, s.max_violation, lam))
 
-        # ---- stage 1: inverse kinematics (forces fixed by bounds)
+        # ---- stage 1: inverse kinematics (the stage-1 NLP holds the other variables fixed)
         best1 = None
+        fixed = ~prob.free["ik"]
         for k, q0 in enumerate(starts):
             x0 = self._initial(prob, stance, sup, q0)
             lb1, ub1 = lbx.copy(), ubx.copy()
-            fixed = np.ones(prob.n_x, bool)
-            fixed[X["q"]] = False
-            for i in range(len(sup)):
-                fixed[X[f"p{i}"]] = False
             lb1[fixed], ub1[fixed] = x0[fixed], x0[fixed]
             s1 = self._lm_ik(prob, x0, p, lb1, ub1) if options.lm_ik else None
             if s1 is None:
