@@ -4,12 +4,15 @@ and ``run(args) -> int``. Register a new command by adding its module to ``COMMA
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from types import ModuleType
 
 #: module names (in ``dhm_posture.commands``) in the order they are listed by ``--help``
-COMMANDS: tuple[str, ...] = ("model", "urdf")
+COMMANDS: tuple[str, ...] = ("model", "urdf", "solve", "features", "schema", "report")
 
 
 def load_commands() -> list[ModuleType]:
     """Import every registered command module."""
-    return [importlib.import_module(f"dhm_posture.commands.{name}") for name in COMMANDS]
+    # TODO(session 2): strict once every listed command module exists
+    return [importlib.import_module(f"dhm_posture.commands.{name}") for name in COMMANDS
+            if importlib.util.find_spec(f"dhm_posture.commands.{name}") is not None]
