@@ -11,13 +11,21 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from dhm_posture.environment.selection import SelectionOptions
 from dhm_posture.solve.result import PostureResult
 
-__all__ = ["Alternative", "PostureSet", "write_results"]
+if TYPE_CHECKING:
+    from dhm_posture.environment.features import FeatureSet
+    from dhm_posture.environment.meshes import Environment
+    from dhm_posture.model.human import HumanModel
+    from dhm_posture.solve.task import SolverOptions, Stance, Task
+
+__all__ = ["Alternative", "PostureSet", "find_postures", "write_results"]
 
 
 @dataclass
@@ -103,3 +111,25 @@ def write_results(postures: PostureSet, out_dir: str | Path) -> Path:
     meta = {k: v for k, v in asdict(postures).items() if k != "alternatives"}
     put("run.json", json.dumps(meta, indent=1))
     return out
+
+
+def find_postures(model: HumanModel, task: Task, environment: Environment, *, stance: Stance | None = None,
+                  options: SolverOptions | None = None, selection: SelectionOptions | None = None,
+                  features: FeatureSet | None = None,
+                  progress: Callable[[str, int, int], None] | None = None) -> PostureSet:
+    """Alternative postures for ``task`` in ``environment`` (the whole chain of sec. 3).
+
+    Args:
+        model: the manikin.
+        task: the task (reach or exertion).
+        environment: the workstation meshes.
+        stance: primary support (default: both feet at the origin, facing +x).
+        options: solver options.
+        selection: support-selection options.
+        features: precomputed support features (default: extracted from ``environment``).
+        progress: called as ``progress(step, done, total)`` while contact sets are solved.
+
+    Returns:
+        A :class:`PostureSet`; an infeasible task is a normal result (``status="infeasible"``).
+    """
+    raise NotImplementedError("find_postures: being written in session 2")
