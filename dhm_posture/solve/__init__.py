@@ -3,6 +3,7 @@
 from dhm_posture.solve.pipeline import PosturePredictor, predict_posture, root_pose
 from dhm_posture.solve.result import ContactResult, PostureResult, StageResult
 from dhm_posture.solve.task import (
+           KeepOut,
            SolverOptions,
            Stance,
            SupportContact,
@@ -14,6 +15,7 @@ from dhm_posture.solve.task import (
 
 __all__ = [
            "ContactResult",
+           "KeepOut",
            "PosturePredictor",
            "PostureResult",
            "SolverOptions",

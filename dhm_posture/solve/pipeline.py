@@ -20,7 +20,7 @@ from dhm_posture.model.human import HumanModel
 from dhm_posture.model.statics import GRAVITY
 from dhm_posture.solve.problem import PostureProblem, StageSolution, structure_key
 from dhm_posture.solve.result import ContactResult, PostureResult, StageResult
-from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task, TaskDefinitionError
+from dhm_posture.solve.task import KeepOut, SolverOptions, Stance, SupportContact, Task, TaskDefinitionError
 from dhm_posture.stability import (
     ContactPatch,
     contact_wrench_margin,
@@ -101,7 +101,8 @@ class PosturePredictor:
         return tuple(out)
 
     def _params(self, prob: PostureProblem, stance: Stance, task: Task | None,
-                supports: tuple[SupportContact, ...], options: SolverOptions, lambda_max: float) -> np.ndarray:
+                supports: tuple[SupportContact, ...], options: SolverOptions, lambda_max: float,
+                keep_out: Sequence[KeepOut] = ()) -> np.ndarray:
         P = prob.P
         p = np.zeros(prob.n_p)
         p[P["T_root"]] = root_pose(self.model, stance).ravel(order="F")
@@ -121,6 +122,22 @@ class PosturePredictor:
         for i, c in enumerate(supports):
             p[P[f"geom{i}"]] = c.surface.geometry_vector()
             p[P[f"mu{i}"]] = c.friction
+        m = self.model
+        n_seg = len(m.segment_names)
+        if len(keep_out) > prob.n_keep_out:
+            raise TaskDefinitionError(f"keep_out: {len(keep_out)} half-spaces but options.keep_out_slots="
+                                      f"{prob.n_keep_out}; raise keep_out_slots")
+        for j in range(prob.n_keep_out):
+            v = np.zeros(n_seg + 7)
+            if j < len(keep_out):
+                ko = keep_out[j]
+                v[m.segment_index(ko.segment)] = 1.0
+                v[n_seg:n_seg + 3] = ko.point
+                v[n_seg + 3:n_seg + 6] = ko.normal
+                v[n_seg + 6] = ko.offset
+            else:
+                v[n_seg + 6] = -1.0   # inactive: -1 - 0 <= 0
+            p[P[f"ko{j}"]] = v
         return p
 
     def _bounds(self, prob: PostureProblem, supports: tuple[SupportContact, ...],
@@ -167,7 +184,7 @@ class PosturePredictor:
     # ------------------------------------------------------------------ solve
     def predict(self, task: Task | None = None, *, stance: Stance | None = None,
                 supports: Sequence[SupportContact] = (), options: SolverOptions | None = None,
-                initial: np.ndarray | None = None) -> PostureResult:
+                initial: np.ndarray | None = None, keep_out: Sequence[KeepOut] = ()) -> PostureResult:
         """Predict a posture; see :func:`predict_posture`."""
         t_start = time.perf_counter()
         m = self.model
@@ -183,7 +200,12 @@ class PosturePredictor:
             m.site(c.site)
         sup = self._all_supports(stance, supports)
         prob = self.problem(stance, task, sup, options)
-        p = self._params(prob, stance, task, sup, options, options.lambda_max)
+        for ko in keep_out:
+            if not isinstance(ko, KeepOut):
+                raise TaskDefinitionError(f"keep_out must hold KeepOut objects, got {type(ko).__name__}")
+            m.segment(ko.segment)
+        keep_out = tuple(keep_out)
+        p = self._params(prob, stance, task, sup, options, options.lambda_max, keep_out)
         lbx, ubx = self._bounds(prob, sup)
         X = prob.X
         starts: list[np.ndarray] = []
@@ -216,6 +238,8 @@ class PosturePredictor:
             s1 = self._lm_ik(prob, x0, p, lb1, ub1) if options.lm_ik else None
             if s1 is None:
                 s1 = prob.solve_stage("ik", x0, p, lb1, ub1)
+            elif s1.x is not x0 and s1.return_status == "LM_Constrained":
+                s1 = prob.solve_stage("ik", s1.x, p, lb1, ub1)   # LM met the targets but not the keep-outs
             err_p, err_a = self._kin_errors(prob, s1.x, p, task, sup)
             ok = err_p <= tol_p and err_a <= tol_a and s1.max_violation <= 1e-6
             record(s1, k, ok)
@@ -256,6 +280,11 @@ class PosturePredictor:
         record(s2, best1[2], stable)  # type: ignore[index]
         # a stage-2 point that is nearly feasible is a start for stage 3, which decides
         nearly = s2.max_violation <= 1e-3 and worst <= 1e-5
+        if not (stable or nearly) and ev2["keep_out"].size and float(np.max(ev2["keep_out"])) > 1e-4:
+            return self._result(prob, s2.x, p, task, sup, stance, options, "infeasible",
+                                "collision: no stable posture meeting the targets keeps the body out of the "
+                                f"environment (penetration {1000 * float(np.max(ev2['keep_out'])):.1f} mm)",
+                                "collision", stages, t_start)
         if not (stable or nearly):
             rows = ev2["stab_in"].ravel()
             zmp_bad = float(np.max(rows[0:5])) > 1e-5 or ("e" in X and float(
@@ -277,7 +306,7 @@ class PosturePredictor:
         ok3 = s3.success and s3.max_violation <= 1e-6
         record(s3, best1[2], ok3)  # type: ignore[index]
         if not ok3:
-            p_relaxed = self._params(prob, stance, task, sup, options, 1e3)
+            p_relaxed = self._params(prob, stance, task, sup, options, 1e3, keep_out)
             s3r = prob.solve_stage("effort", x2, p_relaxed, lbx, ubx)
             if s3r.success and s3r.max_violation <= 1e-6:
                 lam = prob.evaluate(s3r.x, p_relaxed)["lambda_dof"].ravel()
@@ -328,9 +357,14 @@ class PosturePredictor:
                 mu *= 4
                 if mu > 1e8:
                     break
-        region = ev(x, p)[2].ravel()
+        cons = ev(x, p)[2].ravel()
+        n_keep = prob.n_keep_out
+        region, keep = cons[: cons.size - n_keep], cons[cons.size - n_keep:]
         if cost > 1e-12 or (region.size and region.max() > 0):
             return None
+        if keep.size and keep.max() > 0:
+            return StageSolution("ik", x, cost, False, "LM_Constrained", it, time.perf_counter() - t,
+                                 float(keep.max()))
         return StageSolution("ik", x, cost, True, "LM_Converged", it, time.perf_counter() - t, 0.0)
 
     # ------------------------------------------------------------------ evaluation
@@ -478,7 +512,8 @@ def _project(surface: PlanarRegion | Cylinder, point: np.ndarray) -> np.ndarray:
 
 def predict_posture(model: HumanModel, task: Task | None = None, *, stance: Stance | None = None,
                     supports: Sequence[SupportContact] = (), options: SolverOptions | None = None,
-                    initial: np.ndarray | None = None, predictor: PosturePredictor | None = None) -> PostureResult:
+                    initial: np.ndarray | None = None, predictor: PosturePredictor | None = None,
+                    keep_out: Sequence[KeepOut] = ()) -> PostureResult:
     """Predict a feasible static posture (Selvan & Sen 2023, sec. 2).
 
     Args:
@@ -490,6 +525,8 @@ def predict_posture(model: HumanModel, task: Task | None = None, *, stance: Stan
         initial: a first starting posture to try (joint angles [rad]).
         predictor: a :class:`PosturePredictor` to reuse built problems; by default one kept with
             the model is used.
+        keep_out: half-spaces body points must stay in (collision avoidance); needs
+            ``options.keep_out_slots >= len(keep_out)``.
 
     Returns:
         A :class:`PostureResult`. An infeasible task is a normal result with ``status="infeasible"``
@@ -502,4 +539,5 @@ def predict_posture(model: HumanModel, task: Task | None = None, *, stance: Stan
             model._solver_cache["predictor"] = predictor
     elif predictor.model is not model:
         raise PostureError("predictor was built for another manikin")
-    return predictor.predict(task, stance=stance, supports=supports, options=options, initial=initial)
+    return predictor.predict(task, stance=stance, supports=supports, options=options, initial=initial,
+                             keep_out=keep_out)

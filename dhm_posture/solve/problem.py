@@ -77,7 +77,7 @@ def structure_key(model: HumanModel, stance: Stance, task: Task | None, supports
     t = None if task is None else (task.end_effector, task.target.z_axis is not None, task.target.x_axis is not None)
     s = tuple((c.site, c.surface.structure_key(), bool(c.area_contact)) for c in supports)
     return (id(model), stance.both_feet, stance.root_foot, t, s, options.force_model, options.backend,
-            options.max_iter, options.verbose, options.jit)
+            options.max_iter, options.verbose, options.jit, options.keep_out_slots)
 
 
 @dataclass(frozen=True)
@@ -149,6 +149,10 @@ class PostureProblem:
         for i, c in enumerate(supports):
             P.add(f"geom{i}", c.surface.n_geometry())
             P.add(f"mu{i}", 1)
+        self.n_keep_out = options.keep_out_slots
+        n_seg = len(model.segment_names)
+        for j in range(self.n_keep_out):
+            P.add(f"ko{j}", n_seg + 7)   # one-hot segment selector, point (3), normal (3), offset
         self.P = P
 
         x = ca.SX.sym("x", X.size)
@@ -251,6 +255,16 @@ class PostureProblem:
         W = ca.horzcat(*cols)
         tau, _, _, rw = fn.joint_loads(q, T, W)
 
+        # ------------------------------------------------------------ keep-out half-spaces
+        g_keep: list[ca.SX] = []
+        for j in range(self.n_keep_out):
+            kp = p[P[f"ko{j}"]]
+            sel, pt, nrm, off = kp[0:n_seg], kp[n_seg:n_seg + 3], kp[n_seg + 3:n_seg + 6], kp[n_seg + 6]
+            world = ca.SX.zeros(3)
+            for k in range(n_seg):
+                world = world + sel[k] * (ca.mtimes(Tsegs[0:3, 4 * k: 4 * k + 3], pt) + Tsegs[0:3, 4 * k + 3])
+            g_keep.append(off - ca.dot(nrm, world))   # <= 0
+
         # ------------------------------------------------------------ stability
         F_r, M_r = rw[0:3], rw[3:6]
         p_r = T[0:3, 3]
@@ -346,12 +360,14 @@ class PostureProblem:
 
         region, kin_eq, kin_in, fric = vc(g_region), vc(g_kin_eq), vc(g_kin_ineq), vc(g_fric)
         stab_in, stab_eq = vc(g_stab), vc(g_stab_eq)
+        keep = vc(g_keep)
         groups = {
-            "ik": [(region, -np.inf, 0.0)],
-            "stability": [(region, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0), (fric, -np.inf, 0.0),
-                          (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0)],
-            "effort": [(region, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0), (fric, -np.inf, 0.0),
-                       (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0), (g_strength, str_lb, str_ub)],
+            "ik": [(region, -np.inf, 0.0), (keep, -np.inf, 0.0)],
+            "stability": [(region, -np.inf, 0.0), (keep, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0),
+                          (fric, -np.inf, 0.0), (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0)],
+            "effort": [(region, -np.inf, 0.0), (keep, -np.inf, 0.0), (kin_eq, 0.0, 0.0), (kin_in, -np.inf, 0.0),
+                       (fric, -np.inf, 0.0), (stab_in, -np.inf, 0.0), (stab_eq, 0.0, 0.0),
+                       (g_strength, str_lb, str_ub)],
         }
         objectives = {"ik": z1, "stability": z2, "effort": z3}
         self._g_bounds: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -404,7 +420,7 @@ class PostureProblem:
                 "T_sites": Tsites, "T_segments": Tsegs, "com": fn.com(q, T),
                 "floor_force": self.zmp_total_expr[0], "floor_moment": self.zmp_total_expr[1],
                 "floor_point": self.zmp_total_expr[2], "strength": g_strength, "stab_in": stab_rows,
-                "stab_eq": stab_eq}
+                "stab_eq": stab_eq, "keep_out": keep}
         for i, (fw, cw) in enumerate(self.support_force_exprs):
             outs[f"srf{i}"] = fw
             outs[f"cop{i}"] = cw
@@ -417,7 +433,7 @@ class PostureProblem:
         self.ik_index = ik_idx
         xr = ca.vertcat(*[x[int(i)] for i in ik_idx])
         self.ik_residual = ca.Function("ik_residual", [x, p], [ca.densify(res), ca.densify(ca.jacobian(res, xr)),
-                                                               ca.densify(vc(g_region))])
+                                                               ca.densify(ca.vertcat(region, keep))])
         self.ik_residual_fast = FastEvaluator(self.ik_residual)
         self.site_frames = ca.Function("site_frames", [x, p], [Tsites])
         self.n_x = X.size

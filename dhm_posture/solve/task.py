@@ -139,6 +139,34 @@ class SupportContact:
 
 
 @dataclass(frozen=True)
+class KeepOut:
+    """A half-space a body point must stay in: ``normal . (T_segment @ point) >= offset``.
+
+    Used to keep the body out of the environment (collision avoidance): a capsule of radius r
+    between local points a and b stays on the free side of a plane (n, d) when both end points
+    keep ``n . x >= d + r``.
+
+    Attributes:
+        segment: body segment the point is fixed to.
+        point: the point in the segment frame [m].
+        normal: unit normal of the half-space (world), pointing into free space.
+        offset: the half-space offset [m] (clearance and radius included).
+    """
+
+    segment: str
+    point: np.ndarray
+    normal: np.ndarray
+    offset: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "point", _vec3(f"keep_out[{self.segment}].point", self.point))
+        object.__setattr__(self, "normal", _vec3(f"keep_out[{self.segment}].normal", self.normal, unit=True))
+        if not math.isfinite(float(self.offset)):
+            raise TaskDefinitionError(f"keep_out[{self.segment}].offset must be finite [m]")
+        object.__setattr__(self, "offset", float(self.offset))
+
+
+@dataclass(frozen=True)
 class Stance:
     """The primary support: one foot, or both feet, on a horizontal floor.
 
@@ -239,6 +267,8 @@ class SolverOptions:
             solved before; off by default so that results are reproducible.
         lm_ik: try a projected Levenberg-Marquardt on the stage-1 residuals before the NLP solver
             (much cheaper when it meets the targets; the NLP solver runs when it does not).
+        keep_out_slots: room for this many :class:`KeepOut` half-spaces in every stage (part of
+            the problem structure; unused slots are inactive). 0: no collision constraints.
         jit: compile the stage NLPs to machine code with the system C compiler (IPOPT backend):
             a one-off build of tens of seconds per problem structure, then faster solves.
         verbose: print the solver's iteration log.
@@ -254,6 +284,7 @@ class SolverOptions:
     starts: int = 3
     warm_start: bool = False
     lm_ik: bool = True
+    keep_out_slots: int = 0
     jit: bool = False
     verbose: bool = False
 
@@ -264,5 +295,7 @@ class SolverOptions:
             raise TaskDefinitionError(f"options.force_model={self.force_model!r} must be one of {FORCE_MODELS}")
         if not (self.lambda_max > 0):
             raise TaskDefinitionError(f"options.lambda_max={self.lambda_max!r} must be > 0")
+        if not (isinstance(self.keep_out_slots, int) and self.keep_out_slots >= 0):
+            raise TaskDefinitionError(f"options.keep_out_slots={self.keep_out_slots!r} must be an integer >= 0")
         if self.starts < 1 or self.max_iter < 1:
             raise TaskDefinitionError("options.starts and options.max_iter must be >= 1")
