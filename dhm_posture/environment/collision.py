@@ -1,0 +1,620 @@
+"""Body capsules and body-environment signed distances (coal).
+
+Every segment's collision geometry is a capsule: the segment-frame end points and radius of
+:attr:`~dhm_posture.model.skeleton.Segment.capsule` (the same numbers the URDF export writes as a
+cylinder with two end spheres). :class:`CollisionChecker` places the capsules with a posture's
+segment frames and measures the signed distance of every capsule to every environment object.
+
+How an environment mesh is represented
+--------------------------------------
+coal's BVH models are triangle *surfaces*: a capsule wholly inside a solid box is "free" for them,
+and the penetration depth of a capsule crossing a face is reported per triangle (depth and normal
+relative to that one triangle, not to the solid; at some placements not at all). So each object
+mesh is split into its connected components (``trimesh.Trimesh.split``) and every component is
+stored as
+
+* a ``coal.Convex`` of its convex hull when every triangle of the component lies on the hull's
+  boundary (a closed convex solid, or an open piece of a convex surface such as a box without a
+  lid, which is then taken as its hull). GJK/EPA give the *exact* signed distance (negative
+  inside), witness points and normal. Boxes, cylinders, plates and legs of CAD workstations are
+  such components, so this is the usual case;
+* a ``coal.BVHModelOBBRSS`` of its triangles otherwise: a non-convex component (a one-piece
+  L-bracket, a chair shell) or a flat sheet. A capsule clear of the surface gets coal's exact
+  surface distance. A capsule that crosses the surface gets a *local* depth: over the triangles
+  coal reports in contact, the smallest positive extent of the capsule behind the triangle's
+  plane, ``n . v - min(n . p0, n . p1) + r`` (``n`` the outward normal of a closed solid; for an
+  open surface, the normal turned towards the capsule's centre), and that triangle's normal is
+  the escape direction. A capsule wholly inside a closed non-convex solid (touching no triangle)
+  is found with the winding number of its end points and gets the same construction over all
+  triangles. This approximates the true depth (exact when the crossed face's plane bounds the
+  solid around the capsule, e.g. a capsule crossing one flat face).
+
+An object's distance to a capsule is the minimum over its components.
+
+Sign and direction conventions
+------------------------------
+``depth = -distance`` [m]: positive when the capsule penetrates the object. ``normal`` is a unit
+world vector pointing from the environment into free space: translating the capsule by
+``depth * normal`` makes it touch the object (for convex components, EPA's minimal translation).
+``point_body`` is the capsule-surface witness (the deepest capsule point when penetrating),
+``point_env`` the object-surface witness.
+
+Separating plane
+----------------
+For a pair (capsule, object) the plane through ``point_env`` with normal ``normal`` bounds the
+object locally: for a convex component, ``normal . x <= normal . point_env`` holds on the whole
+component (``point_env`` is its support point in direction ``normal``), so a capsule with
+``normal . p_end >= normal . point_env + radius`` for both end points is free of that component.
+It linearises "this capsule stays outside this object" about the current posture, to be imposed
+as a constraint in an iterate-and-constrain loop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import coal
+import numpy as np
+import trimesh
+
+from dhm_posture.errors import DhmPostureError, UnknownSegment
+from dhm_posture.model.human import HumanModel
+
+__all__ = [
+    "Capsule",
+    "CollisionChecker",
+    "CollisionInputError",
+    "Penetration",
+    "SeparatingPlane",
+    "body_capsules",
+]
+
+#: a triangle is on the hull boundary when its centre is within this fraction of the hull diagonal
+_HULL_PLANE_RTOL = 1e-6
+#: capsules shorter than this [m] are spheres
+_MIN_CAPSULE_LENGTH = 1e-9
+
+
+class CollisionInputError(DhmPostureError, ValueError):
+    """Bad input to the collision checker (meshes, segment frames, margins)."""
+
+
+# ---------------------------------------------------------------------------------------------- capsules
+@dataclass(frozen=True)
+class Capsule:
+    """A segment's collision capsule, in the segment frame.
+
+    Attributes:
+        segment: segment name.
+        p0_local: first end point of the axis [m], segment frame.
+        p1_local: second end point of the axis [m], segment frame.
+        radius: capsule radius [m].
+    """
+
+    segment: str
+    p0_local: np.ndarray
+    p1_local: np.ndarray
+    radius: float
+
+    @property
+    def length(self) -> float:
+        """Axis length ``|p1 - p0|`` [m] (the URDF cylinder length)."""
+        return float(np.linalg.norm(self.p1_local - self.p0_local))
+
+    def world_end_points(self, T_segment_to_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The axis end points [m] in the world frame for the segment pose ``T_segment_to_world`` (4x4)."""
+        R, t = T_segment_to_world[:3, :3], T_segment_to_world[:3, 3]
+        return R @ self.p0_local + t, R @ self.p1_local + t
+
+
+def body_capsules(model: HumanModel) -> tuple[Capsule, ...]:
+    """The collision capsule of every segment, in :attr:`HumanModel.segment_names` order.
+
+    These are the segment capsules ``(p0, p1, radius)`` of the skeleton, the same that
+    :func:`dhm_posture.model.urdf.to_urdf` exports as cylinder + two spheres.
+
+    Args:
+        model: the manikin.
+
+    Returns:
+        One :class:`Capsule` per segment.
+    """
+    out = []
+    for s in model.skeleton.segments:
+        p0 = np.array(s.capsule[0], dtype=float)
+        p1 = np.array(s.capsule[1], dtype=float)
+        p0.setflags(write=False)
+        p1.setflags(write=False)
+        out.append(Capsule(s.name, p0, p1, float(s.capsule[2])))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class Penetration:
+    """Signed distance of one capsule to one environment object.
+
+    Attributes:
+        segment: segment name.
+        object_name: environment object name.
+        depth: penetration depth [m], ``-distance``: > 0 penetrating, < 0 clearance.
+        point_body: witness point on the capsule surface [m], world.
+        point_env: witness point on the object surface [m], world.
+        normal: unit world normal from the object into free space (the direction the body must move).
+    """
+
+    segment: str
+    object_name: str
+    depth: float
+    point_body: np.ndarray
+    point_env: np.ndarray
+    normal: np.ndarray
+
+    @property
+    def distance(self) -> float:
+        """Signed distance [m] (``-depth``)."""
+        return -self.depth
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form (SI units)."""
+        return {"segment": self.segment, "object_name": self.object_name, "depth_m": self.depth,
+                "point_body_m": self.point_body.tolist(), "point_env_m": self.point_env.tolist(),
+                "normal": self.normal.tolist()}
+
+
+@dataclass(frozen=True)
+class SeparatingPlane:
+    """Half-space ``{x : normal . x >= offset}`` (world) the whole capsule must lie in.
+
+    The capsule of ``segment`` is locally free of ``object_name`` when both of its axis end points
+    satisfy ``normal . p_end >= offset + radius`` (see :meth:`satisfied_by`).
+
+    Attributes:
+        segment: segment name.
+        object_name: environment object name.
+        normal: unit world normal (from the object into free space).
+        offset: plane offset [m] (``normal . point_env + clearance``).
+    """
+
+    segment: str
+    object_name: str
+    normal: np.ndarray
+    offset: float
+
+    def margins(self, p0: np.ndarray, p1: np.ndarray, radius: float) -> np.ndarray:
+        """``normal . p_end - offset - radius`` [m] of the two end points (>= 0: satisfied)."""
+        return np.array([float(self.normal @ np.asarray(p, float)) - self.offset - radius for p in (p0, p1)])
+
+    def satisfied_by(self, p0: np.ndarray, p1: np.ndarray, radius: float, *, tol: float = 0.0) -> bool:
+        """Whether a capsule with world axis end points ``p0``, ``p1`` [m] and ``radius`` [m] is inside."""
+        return bool(np.all(self.margins(p0, p1, radius) >= -tol))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form (SI units)."""
+        return {"segment": self.segment, "object_name": self.object_name, "normal": self.normal.tolist(),
+                "offset_m": self.offset}
+
+
+# ---------------------------------------------------------------------------------------------- environment
+class _NamedMesh(Protocol):
+    name: str
+    mesh: trimesh.Trimesh
+
+
+class _HasObjects(Protocol):
+    objects: Sequence[_NamedMesh]
+
+
+@dataclass(frozen=True)
+class _MeshObject:
+    name: str
+    mesh: trimesh.Trimesh
+
+
+@dataclass(frozen=True)
+class _MeshEnvironment:
+    objects: tuple[_MeshObject, ...]
+
+
+@dataclass(eq=False)
+class _Piece:
+    """One connected component of an object mesh, as coal geometry."""
+
+    geometry: Any  # coal.Convex or coal.BVHModelOBBRSS
+    convex: bool
+    closed: bool  # a closed solid (has an inside and outward normals)
+    mesh: trimesh.Trimesh
+    face_normals: np.ndarray = field(repr=False)
+    tri_vertices: np.ndarray = field(repr=False)  # F x 3 x 3 triangle corners
+    lo: np.ndarray = field(repr=False)  # world AABB
+    hi: np.ndarray = field(repr=False)
+
+
+def _strip_triangulated(hull: trimesh.Trimesh) -> np.ndarray:
+    """Hull faces with every planar facet re-triangulated as a zigzag strip.
+
+    qhull fans a many-sided facet (the cap of a finely tessellated cylinder) from one vertex;
+    coal's ``Convex`` stores at most 255 neighbours per vertex, so such a hull is rejected. A
+    zigzag strip over the facet's boundary (ordered by angle about its centroid; the facet is a
+    convex polygon) gives every vertex at most four neighbours inside the facet.
+    """
+    faces = np.asarray(hull.faces, dtype=np.int64)
+    keep = np.ones(len(faces), dtype=bool)
+    new = []
+    V = np.asarray(hull.vertices, dtype=float)
+    for facet, n in zip(hull.facets, hull.facets_normal, strict=True):
+        if len(facet) < 3:
+            continue
+        ids = np.unique(faces[facet])
+        c = V[ids].mean(axis=0)
+        e1 = V[ids[0]] - c
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        ang = np.arctan2((V[ids] - c) @ e2, (V[ids] - c) @ e1)
+        loop = ids[np.argsort(ang)]  # counter-clockwise about the outward normal n
+        lo, hi, left = 0, len(loop) - 1, True
+        while hi - lo >= 2:
+            if left:
+                new.append((loop[lo], loop[lo + 1], loop[hi]))
+                lo += 1
+            else:
+                new.append((loop[lo], loop[hi - 1], loop[hi]))
+                hi -= 1
+            left = not left
+        keep[facet] = False
+    if not new:
+        return faces
+    return np.vstack([faces[keep], np.asarray(new, dtype=np.int64)])
+
+
+def _coal_convex(hull: trimesh.Trimesh) -> coal.Convex:
+    pts = coal.StdVec_Vec3s()
+    for v in np.asarray(hull.vertices, dtype=float):
+        pts.append(v)
+    faces = np.asarray(hull.faces, dtype=np.int64)
+    degree = np.bincount(hull.edges_unique.reshape(-1), minlength=len(hull.vertices))
+    if degree.max(initial=0) > 200:
+        faces = _strip_triangulated(hull)
+    tris = coal.StdVec_Triangle()
+    for f in faces:
+        tris.append(coal.Triangle(int(f[0]), int(f[1]), int(f[2])))
+    return coal.Convex(pts, tris)
+
+
+def _coal_bvh(mesh: trimesh.Trimesh) -> coal.BVHModelOBBRSS:
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(mesh.faces), len(mesh.vertices))
+    bvh.addVertices(np.asarray(mesh.vertices, dtype=float))
+    bvh.addTriangles(np.asarray(mesh.faces, dtype=np.int64))
+    bvh.endModel()
+    return bvh
+
+
+def _hull(comp: trimesh.Trimesh) -> trimesh.Trimesh | None:
+    """Convex hull of a component, or None when it is flat (a sheet: no 3-D hull)."""
+    V = np.asarray(comp.vertices, dtype=float)
+    sv = np.linalg.svd(V - V.mean(axis=0), compute_uv=False)
+    if len(sv) < 3 or sv[2] <= 1e-9 * max(float(sv[0]), 1e-12):
+        return None
+    return comp.convex_hull
+
+
+def _is_convex_component(comp: trimesh.Trimesh, hull: trimesh.Trimesh) -> bool:
+    """Whether every triangle of ``comp`` lies on the boundary of its convex hull.
+
+    True for closed convex solids and for open pieces of a convex surface (a plate, a box
+    without a lid); then the hull is the solid the object is taken to be.
+    """
+    scale = float(np.linalg.norm(hull.extents)) if len(hull.vertices) else 1.0
+    tol = _HULL_PLANE_RTOL * scale + 1e-12
+    offsets = np.einsum("ij,ij->i", hull.face_normals, hull.triangles[:, 0, :])
+    above = np.asarray(comp.triangles_center) @ hull.face_normals.T - offsets  # <= 0 inside the hull
+    return bool(np.all(above.max(axis=1) >= -tol))
+
+
+def _pieces(name: str, mesh: trimesh.Trimesh) -> list[_Piece]:
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise CollisionInputError(f"environment object {name!r}: mesh must be a trimesh.Trimesh, "
+                                  f"got {type(mesh).__name__}")
+    if len(mesh.faces) == 0 or not np.all(np.isfinite(mesh.vertices)):
+        raise CollisionInputError(f"environment object {name!r}: mesh needs at least one triangle and "
+                                  "finite vertices [m]")
+    comps = mesh.split(only_watertight=False)
+    if len(comps) == 0:
+        comps = [mesh]
+    out = []
+    for comp in comps:
+        hull = _hull(comp)
+        if hull is not None and _is_convex_component(comp, hull):
+            out.append(_Piece(_coal_convex(hull), True, True, hull, np.asarray(hull.face_normals),
+                              np.asarray(hull.triangles), hull.bounds[0].copy(), hull.bounds[1].copy()))
+            continue
+        closed = bool(comp.is_volume)
+        if closed and float(comp.volume) < 0:  # inward-facing triangles: make the normals outward
+            comp = comp.copy()
+            comp.invert()
+        out.append(_Piece(_coal_bvh(comp), False, closed, comp, np.asarray(comp.face_normals),
+                          np.asarray(comp.triangles), comp.bounds[0].copy(), comp.bounds[1].copy()))
+    return out
+
+
+def _winding_numbers(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Generalised winding number of a closed triangle mesh (``tris``: F x 3 x 3) at each point.
+
+    1 inside, 0 outside (the sum of the signed solid angles of the triangles over 4 pi, Van
+    Oosterom & Strackee 1983); used instead of ray casting, which needs ``rtree``.
+    """
+    out = np.zeros(len(points))
+    for k, p in enumerate(points):
+        a, b, c = (tris[:, i, :] - p for i in range(3))
+        la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
+        num = np.einsum("ij,ij->i", a, np.cross(b, c))
+        den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la
+               + np.einsum("ij,ij->i", c, a) * lb)
+        out[k] = 2.0 * np.arctan2(num, den).sum() / (4.0 * math.pi)
+    return out
+
+
+def _frame_from_axis(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Rotation whose z axis is along ``p1 - p0`` (identity for a zero-length axis)."""
+    d = p1 - p0
+    L = float(np.linalg.norm(d))
+    if L < _MIN_CAPSULE_LENGTH:
+        return np.eye(3)
+    z = d / L
+    a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(a, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+# ---------------------------------------------------------------------------------------------- checker
+class CollisionChecker:
+    """Signed distances between the body capsules of a manikin and the objects of a workstation.
+
+    Args:
+        model: the manikin.
+        environment: an :class:`~dhm_posture.environment.meshes.Environment`, or any object with
+            ``.objects``, each having ``.name`` and ``.mesh`` (a ``trimesh.Trimesh`` in metres, world).
+        margin: safety margin [m] added to every capsule radius (distances are then measured from
+            the inflated capsules).
+
+    Raises:
+        CollisionInputError: a negative or non-finite margin, duplicate object names, an empty or
+            non-finite mesh.
+    """
+
+    def __init__(self, model: HumanModel, environment: _HasObjects, *, margin: float = 0.0) -> None:
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise CollisionInputError(f"margin={margin!r} must be a finite distance >= 0 [m]")
+        objects = getattr(environment, "objects", None)
+        if objects is None:
+            raise CollisionInputError("environment must have .objects (items with .name and .mesh); "
+                                      "use CollisionChecker.from_meshes for a plain {name: mesh} mapping")
+        self.model = model
+        self.margin = float(margin)
+        self.capsules = body_capsules(model)
+        self._shapes = []
+        self._T_capsule_to_segment = []
+        for c in self.capsules:
+            r = c.radius + self.margin
+            L = c.length
+            shape = coal.Capsule(r, L) if L >= _MIN_CAPSULE_LENGTH else coal.Sphere(r)
+            self._shapes.append(shape)
+            T = np.eye(4)
+            T[:3, :3] = _frame_from_axis(c.p0_local, c.p1_local)
+            T[:3, 3] = 0.5 * (c.p0_local + c.p1_local)
+            self._T_capsule_to_segment.append(T)
+        self.object_names: tuple[str, ...] = tuple(str(o.name) for o in objects)
+        if len(set(self.object_names)) != len(self.object_names):
+            raise CollisionInputError(f"environment object names must be unique, got {list(self.object_names)}")
+        self._pieces = [_pieces(o.name, o.mesh) for o in objects]
+        self._identity = coal.Transform3s()
+        self._dreq = coal.DistanceRequest()
+        self._dreq.enable_signed_distance = True
+        self._creq = coal.CollisionRequest(coal.CollisionRequestFlag.CONTACT, 256)
+
+    @classmethod
+    def from_meshes(cls, model: HumanModel, meshes: Mapping[str, trimesh.Trimesh], *,
+                    margin: float = 0.0) -> CollisionChecker:
+        """Checker for a plain mapping of object name to world mesh [m]."""
+        env = _MeshEnvironment(tuple(_MeshObject(str(n), m) for n, m in meshes.items()))
+        return cls(model, env, margin=margin)
+
+    def __repr__(self) -> str:
+        return f"CollisionChecker(objects={list(self.object_names)}, margin={self.margin})"
+
+    @property
+    def convex_components(self) -> dict[str, tuple[bool, ...]]:
+        """Per object, whether each connected component is handled as convex (exact signed distance)."""
+        return {n: tuple(p.convex for p in ps) for n, ps in zip(self.object_names, self._pieces, strict=True)}
+
+    # ------------------------------------------------------------------ inputs
+    def _frames(self, segment_frames: Mapping[str, Any]) -> list[np.ndarray]:
+        out = []
+        for c in self.capsules:
+            if c.segment not in segment_frames:
+                missing = [s.segment for s in self.capsules if s.segment not in segment_frames]
+                raise CollisionInputError(f"segment_frames has no pose for {', '.join(missing)}; give a 4x4 "
+                                          f"world pose for every segment ({', '.join(self.model.segment_names)})")
+            T = np.asarray(segment_frames[c.segment], dtype=float)
+            if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+                raise CollisionInputError(f"segment_frames[{c.segment!r}] must be a finite 4x4 pose, "
+                                          f"got shape {T.shape}")
+            out.append(T)
+        return out
+
+    def _allowed(self, allowed: Iterable[tuple[str, str]]) -> set[tuple[str, str]]:
+        out = set()
+        for pair in allowed:
+            seg, obj = pair
+            if seg not in self.model.segment_names:
+                raise UnknownSegment(seg, self.model.segment_names)
+            if obj not in self.object_names:
+                raise CollisionInputError(f"allowed pair ({seg!r}, {obj!r}): unknown object; objects are "
+                                          f"{', '.join(self.object_names)}")
+            out.add((seg, obj))
+        return out
+
+    # ------------------------------------------------------------------ queries
+    def distances(self, segment_frames: Mapping[str, Any]) -> list[Penetration]:
+        """Signed distance of every capsule to every object.
+
+        Args:
+            segment_frames: segment name -> 4x4 world pose (arrays or nested lists, e.g.
+                :attr:`PostureResult.segment_frames` or :meth:`HumanModel.segment_poses`).
+
+        Returns:
+            One :class:`Penetration` per (segment, object) pair, segments in model order, objects
+            in environment order; ``depth = -distance`` [m].
+        """
+        frames = self._frames(segment_frames)
+        out = []
+        for k, c in enumerate(self.capsules):
+            Tc = frames[k] @ self._T_capsule_to_segment[k]
+            out.extend(self._capsule_rows(k, c, Tc))
+        return out
+
+    def _capsule_rows(self, k: int, c: Capsule, Tc: np.ndarray) -> list[Penetration]:
+        shape = self._shapes[k]
+        tf = coal.Transform3s(Tc[:3, :3].copy(), Tc[:3, 3].copy())
+        r = c.radius + self.margin
+        half = 0.5 * c.length
+        p0 = Tc[:3, 3] - half * Tc[:3, 2]
+        p1 = Tc[:3, 3] + half * Tc[:3, 2]
+        rows = []
+        for name, pieces in zip(self.object_names, self._pieces, strict=True):
+            best: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+            for piece in pieces:
+                res = self._piece_distance(shape, tf, p0, p1, r, piece)
+                if best is None or res[0] < best[0]:
+                    best = res
+            assert best is not None
+            d, pb, pe, n = best
+            rows.append(Penetration(c.segment, name, -d, pb, pe, n))
+        return rows
+
+    def _piece_distance(self, shape: Any, tf: coal.Transform3s, p0: np.ndarray, p1: np.ndarray, r: float,
+                        piece: _Piece) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """(signed distance, point_body, point_env, normal into free space) for one component."""
+        res = coal.DistanceResult()
+        d = float(coal.distance(shape, tf, piece.geometry, self._identity, self._dreq, res))
+        if piece.convex or (d > 0 and not (piece.closed and self._enclosed(p0, p1, piece))):
+            pb = np.array(res.getNearestPoint1(), dtype=float)
+            pe = np.array(res.getNearestPoint2(), dtype=float)
+            n = -np.array(res.normal, dtype=float)  # coal: from object 1 (capsule) to object 2
+            nn = float(np.linalg.norm(n))
+            if not math.isfinite(nn) or nn < 1e-12:
+                n = pb - pe if d > 0 else pe - pb
+                nn = float(np.linalg.norm(n))
+                n = n / nn if nn > 1e-12 else np.array([0.0, 0.0, 1.0])
+            else:
+                n = n / nn
+            return d, pb, pe, n
+        return self._surface_depth(shape, tf, p0, p1, r, piece)
+
+    @staticmethod
+    def _enclosed(p0: np.ndarray, p1: np.ndarray, piece: _Piece) -> bool:
+        ends = np.vstack([p0, p1])
+        inside_box = np.all((ends >= piece.lo) & (ends <= piece.hi), axis=1)
+        if not inside_box.any():
+            return False
+        return bool(np.any(np.abs(_winding_numbers(ends[inside_box], piece.tri_vertices)) > 0.5))
+
+    def _surface_depth(self, shape: Any, tf: coal.Transform3s, p0: np.ndarray, p1: np.ndarray, r: float,
+                       piece: _Piece) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Local depth against a non-convex closed component (see the module docstring)."""
+        cres = coal.CollisionResult()
+        coal.collide(shape, tf, piece.geometry, self._identity, self._creq, cres)
+        faces = sorted({int(cres.getContact(i).b2) for i in range(cres.numContacts())})
+        if not faces:  # enclosed without touching the surface: every face is a candidate
+            faces = list(range(len(piece.mesh.faces)))
+        fidx = np.asarray(faces)
+        N = piece.face_normals[fidx]
+        V = piece.mesh.vertices[piece.mesh.faces[fidx, 0]]
+        off = np.einsum("ij,ij->i", N, V)
+        if not piece.closed:  # a sheet has no outside: escape to the side the capsule centre is on
+            side = np.einsum("ij,ij->i", N, 0.5 * (p0 + p1) - V)
+            N = np.where((side < 0)[:, None], -N, N)
+            off = np.einsum("ij,ij->i", N, V)
+        ends = np.vstack([p0, p1])
+        low = (N @ ends.T).min(axis=1)
+        depth = off - low + r  # how far the capsule reaches behind each triangle's plane
+        behind = depth > 0
+        # the shallowest plane the capsule is behind is the escape; none: it only touches
+        i = int(np.flatnonzero(behind)[np.argmin(depth[behind])]) if behind.any() else int(np.argmax(depth))
+        depth = np.maximum(depth, 0.0)
+        n = N[i]
+        p_end = ends[int(np.argmin(ends @ n))]
+        pb = p_end - r * n
+        pe = pb + depth[i] * n
+        return -float(depth[i]), pb, pe, n.copy()
+
+    def penetrations(self, segment_frames: Mapping[str, Any], *, allowed: Iterable[tuple[str, str]] = (),
+                     tolerance: float = 0.005) -> list[Penetration]:
+        """Pairs that penetrate deeper than ``tolerance``, designated contacts excepted.
+
+        Args:
+            segment_frames: segment name -> 4x4 world pose.
+            allowed: (segment, object_name) pairs that are designated contacts (skipped).
+            tolerance: depth [m] below which an overlap is not reported.
+
+        Returns:
+            The penetrating pairs, deepest first.
+        """
+        ok = self._allowed(allowed)
+        rows = [p for p in self.distances(segment_frames)
+                if (p.segment, p.object_name) not in ok and p.depth > tolerance]
+        return sorted(rows, key=lambda p: -p.depth)
+
+    def max_depth(self, segment_frames: Mapping[str, Any], allowed: Iterable[tuple[str, str]] = ()) -> float:
+        """Largest penetration depth [m] over the non-allowed pairs (negative: the smallest clearance)."""
+        ok = self._allowed(allowed)
+        depths = [p.depth for p in self.distances(segment_frames) if (p.segment, p.object_name) not in ok]
+        return max(depths) if depths else -math.inf
+
+    def separating_planes(self, segment_frames: Mapping[str, Any], *, allowed: Iterable[tuple[str, str]] = (),
+                          clearance: float = 0.0, tolerance: float = 0.05) -> list[SeparatingPlane]:
+        """Linearised non-penetration constraints for the penetrating and near pairs.
+
+        For each non-allowed pair closer than ``tolerance`` (signed distance < tolerance, which
+        includes every penetration), the half-space through the environment witness point with
+        the pair's normal, shifted out by ``clearance``: ``offset = normal . point_env + clearance``.
+        The capsule is required to satisfy ``normal . p_end >= offset + radius`` at both end points
+        (``radius`` the capsule radius plus the checker's margin).
+
+        Args:
+            segment_frames: segment name -> 4x4 world pose.
+            allowed: (segment, object_name) pairs that are designated contacts (skipped).
+            clearance: required gap [m] between capsule and object.
+            tolerance: activation distance [m]: pairs farther apart get no plane.
+
+        Returns:
+            One :class:`SeparatingPlane` per active pair.
+        """
+        if not math.isfinite(clearance):
+            raise CollisionInputError(f"clearance={clearance!r} must be a finite distance [m]")
+        ok = self._allowed(allowed)
+        return [SeparatingPlane(p.segment, p.object_name, p.normal.copy(),
+                                float(p.normal @ p.point_env) + clearance)
+                for p in self.distances(segment_frames)
+                if (p.segment, p.object_name) not in ok and p.distance < tolerance]
+
+    def capsule_radius(self, segment: str) -> float:
+        """Radius [m] the checker uses for ``segment`` (capsule radius + margin)."""
+        for c in self.capsules:
+            if c.segment == segment:
+                return c.radius + self.margin
+        raise UnknownSegment(segment, self.model.segment_names)
+
+    def capsule_end_points(self, segment: str, segment_frames: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """World axis end points [m] of ``segment``'s capsule for the given segment frames."""
+        for c in self.capsules:
+            if c.segment == segment:
+                if segment not in segment_frames:
+                    raise CollisionInputError(f"segment_frames has no pose for {segment!r}")
+                return c.world_end_points(np.asarray(segment_frames[segment], dtype=float))
+        raise UnknownSegment(segment, self.model.segment_names)
