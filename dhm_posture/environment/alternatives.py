@@ -11,19 +11,34 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from dhm_posture.environment.selection import SelectionOptions
+import numpy as np
+
+from dhm_posture.environment.collision import CollisionChecker
+from dhm_posture.environment.extraction import extract_features
+from dhm_posture.environment.features import FeatureSet
+from dhm_posture.environment.meshes import Environment
+from dhm_posture.environment.selection import (
+    SEATED_SITES,
+    ContactSet,
+    SelectionError,
+    SelectionOptions,
+    contact_sets,
+    counter_moment,
+    feasible_features,
+    reachable_features,
+    support_candidates,
+    support_need,
+)
+from dhm_posture.model.human import HumanModel
+from dhm_posture.solve.pipeline import PosturePredictor
 from dhm_posture.solve.result import PostureResult
-
-if TYPE_CHECKING:
-    from dhm_posture.environment.features import FeatureSet
-    from dhm_posture.environment.meshes import Environment
-    from dhm_posture.model.human import HumanModel
-    from dhm_posture.solve.task import SolverOptions, Stance, Task
+from dhm_posture.solve.task import KeepOut, SolverOptions, Stance, SupportContact, Task, TaskDefinitionError
 
 __all__ = ["Alternative", "PostureSet", "find_postures", "write_results"]
 
@@ -113,9 +128,96 @@ def write_results(postures: PostureSet, out_dir: str | Path) -> Path:
     return out
 
 
+
+#: keep-out slots reserved in every problem when collision avoidance is on
+KEEP_OUT_SLOTS = 24
+#: iterate-and-constrain rounds of the collision loop
+COLLISION_ROUNDS = 3
+
+
+class _Solver:
+    """Solves one contact set with the iterate-and-constrain collision loop."""
+
+    def __init__(self, model: HumanModel, predictor: PosturePredictor, options: SolverOptions,
+                 checker: CollisionChecker | None, selection: SelectionOptions, task: Task,
+                 environment: Environment) -> None:
+        self.model, self.predictor, self.options = model, predictor, options
+        self.checker, self.selection, self.task = checker, selection, task
+        self.target_objects: tuple[str, ...] = ()
+        if checker is not None:
+            # the object the task target lies on is touched by the task's segment by design
+            objs = []
+            for o in environment.objects:
+                if _mesh_distance(o.mesh, task.target.position) <= 0.03:
+                    objs.append(o.name)
+            self.target_objects = tuple(objs)
+
+    def allowed(self, supports: Sequence[SupportContact], objects: Sequence[str]) -> list[tuple[str, str]]:
+        m = self.model
+        out = []
+        task_seg = m.site(self.task.end_effector).segment
+        seated = self.task.end_effector in SEATED_SITES
+        for o in self.target_objects:
+            out.append((task_seg, o))
+            if seated:   # sitting: pelvis and thighs rest on the seat
+                out += [("pelvis", o), ("r_thigh", o), ("l_thigh", o)]
+        for c, o in zip(supports, objects, strict=True):
+            seg = m.site(c.site).segment
+            out.append((seg, o))
+            if c.site.endswith("_palm"):
+                out.append((seg.replace("hand", "forearm"), o))  # the wrist end of the forearm
+        for name in (self.checker.object_names if self.checker is not None else ()):
+            if name.lower().startswith("floor"):
+                out += [("r_foot", name), ("l_foot", name)]
+        return out
+
+    def solve(self, stance: Stance, supports: Sequence[SupportContact], objects: Sequence[str],
+              initial: np.ndarray | None = None) -> tuple[PostureResult, float]:
+        m = self.model
+        r = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options,
+                                   initial=initial)
+        if self.checker is None or not r.segment_frames:
+            return r, float("nan")
+        allowed = self.allowed(supports, objects)
+        tol = self.selection.collision_tolerance
+        keep: dict[tuple[str, str, int], KeepOut] = {}
+        for _ in range(COLLISION_ROUNDS):
+            if not r.feasible or not self.checker.penetrations(r.segment_frames, allowed=allowed, tolerance=tol):
+                break
+            for pl in self.checker.separating_planes(r.segment_frames, allowed=allowed, clearance=0.002,
+                                                     tolerance=0.03):
+                cap = next(c for c in self.checker.capsules if c.segment == pl.segment)
+                rad = self.checker.capsule_radius(pl.segment)
+                for k, pt in enumerate((cap.p0_local, cap.p1_local)):
+                    keep[(pl.segment, pl.object_name, k)] = KeepOut(pl.segment, pt, pl.normal, pl.offset + rad)
+            kos = list(keep.values())[-KEEP_OUT_SLOTS:]
+            q = np.array([r.joint_angles[n] for n in m.dof_names])
+            r = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options,
+                                       initial=q, keep_out=kos)
+        depth = self.checker.max_depth(r.segment_frames, allowed=allowed) if r.segment_frames else float("nan")
+        if r.feasible and depth > tol:
+            worst = self.checker.penetrations(r.segment_frames, allowed=allowed, tolerance=tol)[0]
+            r.status = "infeasible"
+            r.reason_code = "collision"
+            r.reason = (f"collision: the {worst.segment} penetrates {worst.object_name} by "
+                        f"{1000 * worst.depth:.0f} mm after {COLLISION_ROUNDS} rounds of separation constraints")
+        return r, depth
+
+
+def _mesh_distance(mesh: Any, point: np.ndarray) -> float:
+    import trimesh
+
+    _, d, _ = trimesh.proximity.closest_point(mesh, np.asarray(point, float)[None, :])
+    return float(d[0])
+
+
+def _q(model: HumanModel, r: PostureResult) -> np.ndarray:
+    return np.array([r.joint_angles[n] for n in model.dof_names])
+
+
 def find_postures(model: HumanModel, task: Task, environment: Environment, *, stance: Stance | None = None,
                   options: SolverOptions | None = None, selection: SelectionOptions | None = None,
-                  features: FeatureSet | None = None,
+                  features: FeatureSet | None = None, predictor: PosturePredictor | None = None,
                   progress: Callable[[str, int, int], None] | None = None) -> PostureSet:
     """Alternative postures for ``task`` in ``environment`` (the whole chain of sec. 3).
 
@@ -127,9 +229,116 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
         options: solver options.
         selection: support-selection options.
         features: precomputed support features (default: extracted from ``environment``).
+        predictor: a predictor to reuse built problems (default: one kept with the model).
         progress: called as ``progress(step, done, total)`` while contact sets are solved.
 
     Returns:
-        A :class:`PostureSet`; an infeasible task is a normal result (``status="infeasible"``).
+        A :class:`PostureSet`: the unsupported posture first (``id="p0"``), then the supported
+        ones; ``rank`` orders the feasible ones by lambda_overall. An infeasible task is a normal
+        result (``status="infeasible"``, ``reason="no feasible posture: ..."``).
     """
-    raise NotImplementedError("find_postures: being written in session 2")
+    if not isinstance(model, HumanModel):
+        raise TaskDefinitionError(f"model must be a HumanModel, got {type(model).__name__}")
+    if not isinstance(task, Task):
+        raise TaskDefinitionError(f"task must be a Task, got {type(task).__name__}")
+    if not isinstance(environment, Environment):
+        raise TaskDefinitionError(f"environment must be an Environment (see load_environment), "
+                                  f"got {type(environment).__name__}")
+    stance = stance or Stance()
+    options = options or SolverOptions()
+    selection = selection or SelectionOptions()
+    if not isinstance(selection, SelectionOptions):
+        raise SelectionError(f"selection must be SelectionOptions, got {type(selection).__name__}")
+    for s in selection.support_sites:
+        model.site(s)
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    if features is None:
+        features = extract_features(environment)
+    timings["features"] = time.perf_counter() - t
+    checker = None
+    if selection.collision_free:
+        t = time.perf_counter()
+        checker = CollisionChecker(model, environment)
+        options = replace(options, keep_out_slots=max(options.keep_out_slots, KEEP_OUT_SLOTS))
+        timings["collision_setup"] = time.perf_counter() - t
+    if predictor is None:
+        predictor = model._solver_cache.get("predictor")  # type: ignore[assignment]
+        if predictor is None:
+            predictor = PosturePredictor(model)
+            model._solver_cache["predictor"] = predictor
+    solver = _Solver(model, predictor, options, checker, selection, task, environment)
+    mu = {o.name: o.mu for o in environment.objects}
+
+    # ---- the task without auxiliary support
+    t = time.perf_counter()
+    r0, d0 = solver.solve(stance, (), ())
+    timings["unsupported"] = time.perf_counter() - t
+    out = PostureSet(status="infeasible", alternatives=[Alternative("p0", [], r0, collision_depth_m=d0)],
+                     timings_s=timings)
+    if r0.reason_code in ("unreachable", "rom"):
+        out.reason = f"no feasible posture: {r0.reason}"
+        return out
+    need, why = support_need(r0, task, selection)
+    out.support_needed, out.support_reason = need, why
+    if not need:
+        return _finish(out, selection, model)
+
+    # ---- support selection (sec. 3.2-3.4)
+    t = time.perf_counter()
+    cause = "balance" if r0.reason_code in ("unstable", "friction") else "effort"
+    cm = counter_moment(model, r0, task, stance, cause)
+    pelvis = np.asarray(r0.segment_frames["pelvis"], float)[:3, 3]
+    near = features.near(pelvis, selection.max_feature_distance)
+    out.features = [f.name for f in (*near.planes, *near.cylinders)]
+    sites = [s for s in selection.support_sites if s != task.end_effector
+             and model.site(s).segment != model.site(task.end_effector).segment]
+    sets: list[ContactSet] = []
+    if cm is not None:
+        feas = feasible_features(near, cm, selection.eps0)
+        cands = {s: support_candidates(model, r0, reachable_features(model, r0, feas, s), s, selection, mu)
+                 for s in sites}
+        sets = contact_sets(cands, stance, task, selection)
+    timings["selection"] = time.perf_counter() - t
+
+    # ---- solve every contact set
+    t = time.perf_counter()
+    q0 = _q(model, r0)
+    for k, cs in enumerate(sets):
+        if progress is not None:
+            progress("contact sets", k, len(sets))
+        r, d = solver.solve(cs.stance, cs.supports, [c.object_name for c in cs.candidates], initial=q0)
+        out.alternatives.append(Alternative(f"p{k + 1}", [c.label.split("#")[0] for c in cs.candidates], r,
+                                            collision_depth_m=d))
+    if progress is not None:
+        progress("contact sets", len(sets), len(sets))
+    timings["supported"] = time.perf_counter() - t
+    _finish(out, selection, model)
+    if not any(a.result.feasible for a in out.alternatives):
+        reasons = "; ".join(sorted({a.result.reason_code or "?" for a in out.alternatives}))
+        out.reason = (f"no feasible posture: support is needed ({why}) and "
+                      + (f"none of the {len(sets)} contact sets gives a feasible posture ({reasons})" if sets
+                         else "no support feature within reach can supply the counter-moment"))
+    return out
+
+
+def _finish(out: PostureSet, selection: SelectionOptions, model: HumanModel) -> PostureSet:
+    """Drop near-duplicates, rank the feasible postures by lambda_overall, set the status."""
+    tol = math.radians(selection.duplicate_tolerance_deg)
+    kept: list[Alternative] = []
+    for a in out.alternatives:
+        if a.result.feasible:
+            qa = _q(model, a.result)
+            dup = any(b.result.feasible and sorted(b.supports) == sorted(a.supports)
+                      and float(np.sqrt(np.mean((_q(model, b.result) - qa) ** 2))) < tol for b in kept)
+            if dup:
+                continue
+        kept.append(a)
+    out.alternatives = kept
+    feas = sorted((a for a in kept if a.result.feasible), key=lambda a: a.result.lambda_overall)
+    for i, a in enumerate(feas):
+        a.rank = i
+    out.status = "feasible" if feas else "infeasible"
+    if feas:
+        out.reason = ""
+    return out
