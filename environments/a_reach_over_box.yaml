@@ -1,0 +1,20 @@
+# yaml-language-server: $schema=scenario.schema.json
+# Selvan & Sen 2023, sec. 4.1, Fig. 9: one-handed reach over a floor box to an object on a table.
+# Meshes: environments/make_meshes.py (A_BOX, A_TABLE, A_TARGET).
+name: a_reach_over_box
+description: >-
+  Right-palm reach to an object on a table (top 0.75 m) behind a 0.40 x 0.50 x 0.35 m box on the
+  floor. The target is 0.90 m in front of the pelvis: beyond unsupported reach without tipping,
+  reachable when leaning with the left foot on the box top and/or the left hand on the table top.
+manikin: {sex: male, percentile: 50}
+stance: {both_feet: true, root_foot: r}
+environment:
+  - {file: meshes/a_box.stl, name: box, units: m, up: Z, mu: 0.5}
+  - {file: meshes/a_table.obj, name: table, units: m, up: Z, mu: 0.5}
+task:
+  end_effector: r_palm
+  # the object: 0.05 m above the table top; palm facing down onto it
+  target: {position_m: [0.90, -0.10, 0.80], z_axis: [0, 0, -1]}
+  force_N: [0, 0, 0]
+selection:
+  support_sites: [l_palm, l_sole]
