@@ -134,6 +134,9 @@ def test_capsule_vs_tessellated_rail(model, sections):
     # crossing: the probe runs along x, 0.1 m from the rail axis in y
     d = pair(chk.distances(frames_with(model, horizontal((0.0, 0.1, 0.0), L))), SEG, "rail").distance
     assert 0.1 - r - R - 1e-9 <= d <= 0.1 - r - R + tess + 1e-9
+    # above the flat end cap (z = 1): a many-sided facet, re-triangulated for coal's Convex
+    d = pair(chk.distances(frames_with(model, horizontal((0.0, 0.0, 1.0 + 0.04 + r), L))), SEG, "rail").distance
+    assert d == pytest.approx(0.04, abs=1e-9)
     # penetrating the rail sideways by 1 cm
     T[:3, 3] = (R + r - 0.01, 0.0, 0.3)
     p = pair(chk.distances(frames_with(model, T)), SEG, "rail")
@@ -192,6 +195,19 @@ def test_non_convex_component_free_and_penetrating(model):
     # wholly enclosed in the long arm (x in [0, 1], y in [0, 0.2]), axis 0.1 from the face y = 0
     p = pair(chk.distances(frames_with(model, horizontal((0.5, 0.1, 0.25), L))), SEG, "L")
     assert p.depth == pytest.approx(0.1 + r, abs=1e-6)
+
+
+def test_far_from_a_non_convex_component_the_hull_bounds_the_distance(model):
+    L, r = probe(model)
+    T = np.eye(4)
+    T[:3, 3] = (2.0, 2.0, 0.25 + 0.5 * L)  # probe axis z in [0.25 - L/2, 0.25 + L/2], within the slab
+    F = frames_with(model, T)
+    hull_d = (4.0 - 1.2) / math.sqrt(2) - r  # to the hull edge x + y = 1.2
+    true_d = math.hypot(1.0, 1.8) - r  # to the vertical edges at (1, 0.2) and (0.2, 1)
+    d = pair(CollisionChecker.from_meshes(model, {"L": l_prism()}).distances(F), SEG, "L").distance
+    assert d == pytest.approx(hull_d, abs=1e-6)
+    exact = CollisionChecker.from_meshes(model, {"L": l_prism()}, exact_within=math.inf)
+    assert pair(exact.distances(F), SEG, "L").distance == pytest.approx(true_d, abs=1e-6)
 
 
 # ------------------------------------------------------------------------------------------- manikin

@@ -72,6 +72,8 @@ __all__ = [
     "body_capsules",
 ]
 
+#: a closed component is convex when its hull volume exceeds its volume by less than this fraction
+_HULL_VOLUME_RTOL = 1e-6
 #: a triangle is on the hull boundary when its centre is within this fraction of the hull diagonal
 _HULL_PLANE_RTOL = 1e-6
 #: capsules shorter than this [m] are spheres
@@ -231,6 +233,7 @@ class _Piece:
     tri_vertices: np.ndarray = field(repr=False)  # F x 3 x 3 triangle corners
     lo: np.ndarray = field(repr=False)  # world AABB
     hi: np.ndarray = field(repr=False)
+    hull_geometry: Any = None  # coal.Convex of the hull of a non-convex piece (a distance lower bound)
 
 
 def _strip_triangulated(hull: trimesh.Trimesh) -> np.ndarray:
@@ -308,11 +311,18 @@ def _is_convex_component(comp: trimesh.Trimesh, hull: trimesh.Trimesh) -> bool:
     True for closed convex solids and for open pieces of a convex surface (a plate, a box
     without a lid); then the hull is the solid the object is taken to be.
     """
-    scale = float(np.linalg.norm(hull.extents)) if len(hull.vertices) else 1.0
+    if comp.is_volume:  # closed: convex exactly when it fills its hull
+        return float(hull.volume) <= abs(float(comp.volume)) * (1.0 + _HULL_VOLUME_RTOL)
+    scale = float(np.linalg.norm(hull.extents))
     tol = _HULL_PLANE_RTOL * scale + 1e-12
-    offsets = np.einsum("ij,ij->i", hull.face_normals, hull.triangles[:, 0, :])
-    above = np.asarray(comp.triangles_center) @ hull.face_normals.T - offsets  # <= 0 inside the hull
-    return bool(np.all(above.max(axis=1) >= -tol))
+    normals = np.asarray(hull.face_normals)
+    offsets = np.einsum("ij,ij->i", normals, hull.triangles[:, 0, :])
+    centres = np.asarray(comp.triangles_center)
+    for k in range(0, len(centres), 1024):  # <= 0 inside the hull, 0 on its boundary
+        above = centres[k:k + 1024] @ normals.T - offsets
+        if np.any(above.max(axis=1) < -tol):
+            return False
+    return True
 
 
 def _pieces(name: str, mesh: trimesh.Trimesh) -> list[_Piece]:
@@ -337,7 +347,8 @@ def _pieces(name: str, mesh: trimesh.Trimesh) -> list[_Piece]:
             comp = comp.copy()
             comp.invert()
         out.append(_Piece(_coal_bvh(comp), False, closed, comp, np.asarray(comp.face_normals),
-                          np.asarray(comp.triangles), comp.bounds[0].copy(), comp.bounds[1].copy()))
+                          np.asarray(comp.triangles), comp.bounds[0].copy(), comp.bounds[1].copy(),
+                          hull_geometry=None if hull is None else _coal_convex(hull)))
     return out
 
 
@@ -381,15 +392,23 @@ class CollisionChecker:
             ``.objects``, each having ``.name`` and ``.mesh`` (a ``trimesh.Trimesh`` in metres, world).
         margin: safety margin [m] added to every capsule radius (distances are then measured from
             the inflated capsules).
+        exact_within: distances to a *non-convex* component are exact up to this value [m];
+            beyond it the distance to the component's convex hull is reported (a lower bound,
+            about 50x cheaper than the BVH query). Distances to convex components are always
+            exact. ``math.inf``: exact everywhere.
 
     Raises:
         CollisionInputError: a negative or non-finite margin, duplicate object names, an empty or
             non-finite mesh.
     """
 
-    def __init__(self, model: HumanModel, environment: _HasObjects, *, margin: float = 0.0) -> None:
+    def __init__(self, model: HumanModel, environment: _HasObjects, *, margin: float = 0.0,
+                 exact_within: float = 0.25) -> None:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise CollisionInputError(f"margin={margin!r} must be a finite distance >= 0 [m]")
+        if not (exact_within >= 0.0):
+            raise CollisionInputError(f"exact_within={exact_within!r} must be a distance >= 0 [m] (or math.inf)")
+        self.exact_within = float(exact_within)
         objects = getattr(environment, "objects", None)
         if objects is None:
             raise CollisionInputError("environment must have .objects (items with .name and .mesh); "
@@ -412,6 +431,7 @@ class CollisionChecker:
         if len(set(self.object_names)) != len(self.object_names):
             raise CollisionInputError(f"environment object names must be unique, got {list(self.object_names)}")
         self._pieces = [_pieces(o.name, o.mesh) for o in objects]
+        self._piece_boxes = [(np.array([p.lo for p in ps]), np.array([p.hi for p in ps])) for ps in self._pieces]
         self._identity = coal.Transform3s()
         self._dreq = coal.DistanceRequest()
         self._dreq.enable_signed_distance = True
@@ -419,13 +439,14 @@ class CollisionChecker:
 
     @classmethod
     def from_meshes(cls, model: HumanModel, meshes: Mapping[str, trimesh.Trimesh], *,
-                    margin: float = 0.0) -> CollisionChecker:
-        """Checker for a plain mapping of object name to world mesh [m]."""
+                    margin: float = 0.0, exact_within: float = 0.25) -> CollisionChecker:
+        """Checker for a plain mapping of object name to world mesh [m] (arguments as in the constructor)."""
         env = _MeshEnvironment(tuple(_MeshObject(str(n), m) for n, m in meshes.items()))
-        return cls(model, env, margin=margin)
+        return cls(model, env, margin=margin, exact_within=exact_within)
 
     def __repr__(self) -> str:
-        return f"CollisionChecker(objects={list(self.object_names)}, margin={self.margin})"
+        return (f"CollisionChecker(objects={list(self.object_names)}, margin={self.margin}, "
+                f"exact_within={self.exact_within})")
 
     @property
     def convex_components(self) -> dict[str, tuple[bool, ...]]:
@@ -485,36 +506,61 @@ class CollisionChecker:
         half = 0.5 * c.length
         p0 = Tc[:3, 3] - half * Tc[:3, 2]
         p1 = Tc[:3, 3] + half * Tc[:3, 2]
+        cap_lo = np.minimum(p0, p1) - r
+        cap_hi = np.maximum(p0, p1) + r
         rows = []
-        for name, pieces in zip(self.object_names, self._pieces, strict=True):
-            best: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
-            for piece in pieces:
-                res = self._piece_distance(shape, tf, p0, p1, r, piece)
-                if best is None or res[0] < best[0]:
-                    best = res
-            assert best is not None
-            d, pb, pe, n = best
-            rows.append(Penetration(c.segment, name, -d, pb, pe, n))
+        for name, pieces, (lo, hi) in zip(self.object_names, self._pieces, self._piece_boxes, strict=True):
+            if len(pieces) == 1:
+                order: Sequence[int] = (0,)
+                bound = None
+            else:  # components in order of their bounding-box gap, a lower bound on their distance
+                bound = np.linalg.norm(np.maximum(np.maximum(lo - cap_hi, cap_lo - hi), 0.0), axis=1)
+                order = np.argsort(bound).tolist()
+            best_d, best = math.inf, None
+            for i in order:
+                if bound is not None and bound[i] > best_d:
+                    break
+                d, hit = self._piece_distance(shape, tf, p0, p1, r, pieces[i])
+                if best is None or d < best_d:
+                    best_d, best = d, hit
+            pb, pe, n = self._witness(best_d, best)
+            rows.append(Penetration(c.segment, name, -best_d, pb, pe, n))
         return rows
 
+    @staticmethod
+    def _witness(d: float, hit: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(point_body, point_env, normal into free space) from a coal result or a computed triple."""
+        if isinstance(hit, tuple):
+            return hit
+        pb = np.array(hit.getNearestPoint1(), dtype=float)
+        pe = np.array(hit.getNearestPoint2(), dtype=float)
+        n = -np.array(hit.normal, dtype=float)  # coal: from object 1 (capsule) to object 2
+        nn = math.sqrt(float(n @ n))
+        if not math.isfinite(nn) or nn < 1e-12:  # touching: no normal from GJK
+            n = pb - pe if d > 0 else pe - pb
+            nn = math.sqrt(float(n @ n))
+            return pb, pe, (n / nn if nn > 1e-12 else np.array([0.0, 0.0, 1.0]))
+        return pb, pe, n / nn
+
     def _piece_distance(self, shape: Any, tf: coal.Transform3s, p0: np.ndarray, p1: np.ndarray, r: float,
-                        piece: _Piece) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """(signed distance, point_body, point_env, normal into free space) for one component."""
+                        piece: _Piece) -> tuple[float, Any]:
+        """Signed distance to one component and its witness (a coal result, or the triple)."""
         res = coal.DistanceResult()
+        if piece.convex:
+            return float(coal.distance(shape, tf, piece.geometry, self._identity, self._dreq, res)), res
+        maybe_inside = piece.closed
+        if piece.hull_geometry is not None:
+            # the mesh lies inside its hull: a far hull means a far mesh, at GJK cost instead of BVH cost
+            d = float(coal.distance(shape, tf, piece.hull_geometry, self._identity, self._dreq, res))
+            if d > self.exact_within:
+                return d, res
+            maybe_inside = maybe_inside and d <= 0
+            res = coal.DistanceResult()
         d = float(coal.distance(shape, tf, piece.geometry, self._identity, self._dreq, res))
-        if piece.convex or (d > 0 and not (piece.closed and self._enclosed(p0, p1, piece))):
-            pb = np.array(res.getNearestPoint1(), dtype=float)
-            pe = np.array(res.getNearestPoint2(), dtype=float)
-            n = -np.array(res.normal, dtype=float)  # coal: from object 1 (capsule) to object 2
-            nn = float(np.linalg.norm(n))
-            if not math.isfinite(nn) or nn < 1e-12:
-                n = pb - pe if d > 0 else pe - pb
-                nn = float(np.linalg.norm(n))
-                n = n / nn if nn > 1e-12 else np.array([0.0, 0.0, 1.0])
-            else:
-                n = n / nn
-            return d, pb, pe, n
-        return self._surface_depth(shape, tf, p0, p1, r, piece)
+        if d > 0 and not (maybe_inside and self._enclosed(p0, p1, piece)):
+            return d, res
+        d, pb, pe, n = self._surface_depth(shape, tf, p0, p1, r, piece)
+        return d, (pb, pe, n)
 
     @staticmethod
     def _enclosed(p0: np.ndarray, p1: np.ndarray, piece: _Piece) -> bool:
