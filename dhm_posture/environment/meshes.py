@@ -192,9 +192,9 @@ class Environment:
             if not isinstance(m, trimesh.Trimesh):
                 raise MeshError(f"object {name!r}: expected a trimesh.Trimesh, got {type(m).__name__}",
                                 field="meshes")
-            mesh = trimesh.Trimesh(vertices=np.array(m.vertices, dtype=float),
-                                   faces=np.array(m.faces, dtype=np.int64), process=False)
-            objs.append(EnvironmentObject(name, _clean(mesh, f"object {name!r}", None), mu))
+            mesh = _clean(np.array(m.vertices, dtype=float), np.array(m.faces, dtype=np.int64),
+                          f"object {name!r}", None)
+            objs.append(EnvironmentObject(name, mesh, mu))
         return cls(tuple(objs))
 
 
@@ -242,23 +242,48 @@ def _placement(units: str, up: str, transform: object, path: str | Path | None) 
     return T @ R @ S
 
 
-def _clean(mesh: trimesh.Trimesh, what: str, path: str | Path | None) -> trimesh.Trimesh:
+def _mix64(z: np.ndarray) -> np.ndarray:
+    """splitmix64 finaliser (a bijective 64-bit mixer), elementwise on uint64."""
+    z = z ^ (z >> np.uint64(30))
+    z = z * np.uint64(0xBF58476D1CE4E5B9)
+    z = z ^ (z >> np.uint64(27))
+    z = z * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def _merge_vertices(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merge vertices that coincide to 1 nm (vectorised; STL stores every triangle's corners).
+
+    Hashes the rounded integer coordinates to one 64-bit key per vertex and groups equal keys;
+    a hash collision (checked exactly) falls back to a lexicographic row unique.
+    """
+    q = np.round(v * 1e9).astype(np.int64)
+    b = q.view(np.uint64)
+    h = _mix64(_mix64(_mix64(b[:, 0]) ^ b[:, 1]) ^ b[:, 2])
+    _, inv = np.unique(h, return_inverse=True)
+    inv = inv.ravel()
+    first = np.zeros(int(inv.max()) + 1, dtype=np.int64)
+    first[inv[::-1]] = np.arange(len(v) - 1, -1, -1)
+    if not np.array_equal(q[first[inv]], q):
+        _, first, inv = np.unique(q, axis=0, return_index=True, return_inverse=True)
+        inv = inv.ravel()
+    return v[first], inv[f]
+
+
+def _clean(v: np.ndarray, f: np.ndarray, what: str, path: str | Path | None) -> trimesh.Trimesh:
     """Validate a mesh already in metres: non-empty, finite; merge vertices, drop degenerate faces."""
-    if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
+    if len(f) == 0 or len(v) == 0:
         raise MeshError(f"{what} has no triangles; export the surface mesh, not points/curves",
                         path=path, field="file")
-    v = np.asarray(mesh.vertices, dtype=float)
     if not np.all(np.isfinite(v)):
         bad = int((~np.isfinite(v).all(axis=1)).sum())
         raise MeshError(f"{what} has {bad} vertices with NaN/inf coordinates; repair the export",
                         path=path, field="file")
-    f = np.asarray(mesh.faces, dtype=np.int64)
-    if f.min() < 0 or f.max() >= len(v):
-        raise MeshError(f"{what} has face indices outside the vertex list", path=path, field="file")
-    out = trimesh.Trimesh(vertices=v, faces=f, process=False)
-    out.merge_vertices()
-    f = np.asarray(out.faces)
-    tri = np.asarray(out.vertices)[f]
+    if f.ndim != 2 or f.shape[1] != 3 or f.min() < 0 or f.max() >= len(v):
+        raise MeshError(f"{what} has malformed faces (need (n, 3) indices into the vertex list)",
+                        path=path, field="file")
+    v, f = _merge_vertices(v, f)
+    tri = v[f]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     keep = (area > DEGENERATE_AREA_M2) & (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
     n_bad = int((~keep).sum())
@@ -268,9 +293,18 @@ def _clean(mesh: trimesh.Trimesh, what: str, path: str | Path | None) -> trimesh
         where = f"{path}: " if path is not None else ""
         warnings.warn(f"{where}{what}: dropped {n_bad} degenerate (zero-area) faces of {len(f)}",
                       stacklevel=3)
-        out.update_faces(keep)
-        out.remove_unreferenced_vertices()
-    return out
+        f = f[keep]
+        used = np.zeros(len(v), dtype=bool)
+        used[f] = True
+        remap = np.cumsum(used) - 1
+        v, f = v[used], remap[f]
+    return trimesh.Trimesh(vertices=v, faces=f, process=False, validate=False)
+
+
+def _apply(M: np.ndarray, v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Transform vertices by a 4x4 matrix; a mirroring matrix also flips the winding (normals stay out)."""
+    v2 = v @ M[:3, :3].T + M[:3, 3]
+    return v2, (f[:, ::-1] if np.linalg.det(M[:3, :3]) < 0 else f)
 
 
 def _check_extent(extent: float, units: str, path: str | Path) -> None:
@@ -332,44 +366,39 @@ def load_mesh(path: str | Path, *, units: Literal["m", "mm", "in"] = "m", up: Li
     base = name or p.stem
     loaded = _read(p)
 
-    parts: list[tuple[str, trimesh.Trimesh]] = []
+    parts: list[tuple[str, np.ndarray, np.ndarray]] = []  # (name, file-frame vertices, faces)
     if isinstance(loaded, trimesh.Trimesh):
-        parts.append((base, loaded))
+        parts.append((base, np.asarray(loaded.vertices, dtype=float), np.asarray(loaded.faces, dtype=np.int64)))
     else:
-        nodes = sorted(loaded.graph.nodes_geometry)
-        for node in nodes:
+        for node in sorted(loaded.graph.nodes_geometry):
             T_node, geom_name = loaded.graph[node]
             g = loaded.geometry.get(geom_name)
             if not isinstance(g, trimesh.Trimesh):
                 continue  # paths / point clouds carry no support surfaces
-            m = trimesh.Trimesh(vertices=np.array(g.vertices, dtype=float), faces=np.array(g.faces), process=False)
-            m.apply_transform(T_node)
-            parts.append((node, m))
+            v, f = _apply(np.asarray(T_node, dtype=float), np.asarray(g.vertices, dtype=float),
+                          np.asarray(g.faces, dtype=np.int64))
+            parts.append((node, v, f))
         if not parts:
             raise MeshError("file holds no triangle meshes; export the surface mesh", path=p, field="file")
         if len(parts) == 1:
-            parts = [(base, parts[0][1])]
+            parts = [(base, parts[0][1], parts[0][2])]
         else:
-            parts = [(f"{base}/{n}", m) for n, m in parts]
+            parts = [(f"{base}/{n}", v, f) for n, v, f in parts]
 
-    objs = []
-    for obj_name, m in parts:
-        if len(m.faces) == 0:
+    placed = []
+    for obj_name, v, f in parts:
+        if len(f) == 0 or len(v) == 0:
             raise MeshError(f"object {obj_name!r} has no triangles; export the surface mesh",
                             path=p, field="file")
-        v = np.asarray(m.vertices, dtype=float)
         if not np.all(np.isfinite(v)):
             bad = int((~np.isfinite(v).all(axis=1)).sum())
             raise MeshError(f"object {obj_name!r} has {bad} vertices with NaN/inf coordinates; repair the export",
                             path=p, field="file")
-        # apply_transform also flips the winding when M mirrors, so normals stay outward
-        m = trimesh.Trimesh(vertices=v, faces=np.asarray(m.faces, dtype=np.int64), process=False)
-        m.apply_transform(M)
-        objs.append((obj_name, m))
-    lo = np.min([m.vertices.min(axis=0) for _, m in objs], axis=0)
-    hi = np.max([m.vertices.max(axis=0) for _, m in objs], axis=0)
+        placed.append((obj_name, *_apply(M, v, f)))
+    lo = np.min([v.min(axis=0) for _, v, _ in placed], axis=0)
+    hi = np.max([v.max(axis=0) for _, v, _ in placed], axis=0)
     _check_extent(float((hi - lo).max()), units, p)
-    return [EnvironmentObject(n, _clean(m, f"object {n!r}", p), mu_v) for n, m in objs]
+    return [EnvironmentObject(n, _clean(v, f, f"object {n!r}", p), mu_v) for n, v, f in placed]
 
 
 def load_environment(items: Sequence[Mapping[str, Any]], *, base_dir: str | Path | None = None) -> Environment:

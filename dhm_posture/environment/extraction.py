@@ -1,0 +1,532 @@
+"""Planar and cylindrical support features from workstation meshes (Selvan & Sen 2023, sec. 3.2.3).
+
+Method, per environment object (all per-face work is vectorised with numpy / scipy.sparse):
+
+1. **Smooth regions.** Faces are joined across an edge when their dihedral angle is below
+   ``smooth_angle_deg`` (default 40 deg); connected components (scipy.sparse.csgraph) are the
+   smooth regions. Sharp CAD edges (90 deg box edges, cylinder-to-cap edges) separate regions; a
+   tessellated cylinder's side (facet angle 360 deg / sections) and a noisy flat face stay one region.
+2. **Planes.** A region is planar when every vertex lies within ``distance_tol`` of the plane
+   through its area centroid with the area-weighted mean normal (so vertex noise below the
+   tolerance still merges). Plane normal = that mean face normal, i.e. the mesh's outward
+   normal for a consistently wound (e.g. watertight) mesh; for other meshes the winding decides.
+3. **Cylinders.** A non-planar region is a cylindrical surface when its face normals lie on a
+   great circle: the axis is the eigenvector of the smallest eigenvalue of ``sum(A_i n_i n_i^T)``,
+   and the RMS of ``n_i . axis`` must be below ``sin(cylinder_normal_tol_deg)``. The radius and
+   axis line come from a least-squares circle fit (algebraic fit, then Gauss-Newton on the
+   geometric distance) of the region's vertices projected on the plane normal to the axis; the
+   RMS radial residual must be below ``distance_tol``. The axis segment p1, p2 spans the
+   vertices' projections on the axis; the axis is oriented so that its largest component is
+   positive. A cylindrical region is *reported* when it is convex (normals point away from the
+   axis: the outer surface of a rail or tube), its radius is at most ``cylinder_max_radius``, its
+   length at least ``min_cylinder_length`` and it covers at least ``min_cylinder_arc_deg`` of the
+   circle. Concave regions (the inside of a tube or of a round hole), wide arcs and short ones
+   are not supports; they are consumed anyway, so their facets are never reported as planes.
+4. **Other regions** (smoothly joined flat and curved parts, e.g. a box with filleted edges) are
+   split into exact facets (dihedral angle below ``angle_tol_deg``), and the planar ones kept.
+5. **Merging.** Adjacent planar groups whose normals agree within ``angle_tol_deg`` and whose
+   centroids lie within ``distance_tol`` of each other's plane are merged (if the union is still
+   planar).
+6. **Bounding polygons.** The group's boundary edges (edges of one face of the group) are
+   projected on the plane frame and polygonised with shapely; the arrangement faces that lie on
+   the group's triangles form the face, holes kept. The outline is simplified with tolerance
+   ``distance_tol / 2``, oriented counter-clockwise seen from the normal (holes clockwise).
+   Faces below ``min_plane_area`` or narrower than ``min_plane_width`` (short side of the
+   minimum rotated rectangle) are dropped. A group whose projection has several disjoint parts
+   gives one feature per part.
+
+Plane frame: ``origin`` = area centroid of the bounding polygon; ``x_axis`` = the horizontal
+direction ``Z x n`` (normalised), so that ``y_axis = n x x_axis`` points up the slope (for a
+vertical face, straight up); for a face within 1 deg of horizontal (where ``Z x n`` vanishes),
+``x_axis`` is world X projected on the plane (world Y if the normal is along X).
+
+Names: ``"<object>/plane<i>"`` by area, descending, and ``"<object>/cylinder<i>"`` by length,
+descending, with objects in environment order. A bare mesh is treated as one object ``"mesh"``.
+
+Limitations: cylinders joined smoothly to other curved surfaces (a capsule's rounded ends, the
+elbow of a bent tube) are not recognised; a tessellated cylinder with facet angles at or above
+``smooth_angle_deg`` (fewer than ~10 sections) is reported as a prism of planes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+import shapely
+import trimesh
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from dhm_posture.environment.features import CylinderFeature, FeatureSet, PlanarFeature
+from dhm_posture.environment.meshes import Environment, EnvironmentObject, MeshError
+
+__all__ = ["ExtractionSettings", "extract_features"]
+
+
+@dataclass(frozen=True)
+class ExtractionSettings:
+    """Tolerances of :func:`extract_features` (see the module docstring for their roles).
+
+    Attributes:
+        angle_tol_deg: normals of one exact planar facet / merged planes agree within this [deg].
+        distance_tol: vertices of a plane lie within this of it; RMS of a cylinder fit [m].
+        min_plane_area: smallest planar face reported [m^2].
+        min_plane_width: narrowest planar face reported (short side of its min. rotated rectangle) [m].
+        min_cylinder_length: shortest cylinder axis reported [m].
+        cylinder_max_radius: largest cylinder radius reported [m].
+        min_cylinder_arc_deg: smallest arc of the circle a cylinder must cover [deg].
+        smooth_angle_deg: dihedral angle below which faces belong to one smooth region [deg].
+        cylinder_normal_tol_deg: RMS angle of the normals to the cylinder's normal plane [deg].
+    """
+
+    angle_tol_deg: float = 1.0
+    distance_tol: float = 0.002
+    min_plane_area: float = 0.005
+    min_plane_width: float = 0.01
+    min_cylinder_length: float = 0.05
+    cylinder_max_radius: float = 0.15
+    min_cylinder_arc_deg: float = 180.0
+    smooth_angle_deg: float = 40.0
+    cylinder_normal_tol_deg: float = 20.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            try:
+                x = float(v)
+            except (TypeError, ValueError):
+                raise MeshError(f"must be a number, got {v!r}", field=f.name) from None
+            if not math.isfinite(x) or x < 0:
+                raise MeshError(f"must be finite and >= 0, got {v!r}", field=f.name)
+            object.__setattr__(self, f.name, x)
+        if not 0 < self.angle_tol_deg < self.smooth_angle_deg < 90:
+            raise MeshError(f"need 0 < angle_tol_deg < smooth_angle_deg < 90, got {self.angle_tol_deg} and "
+                            f"{self.smooth_angle_deg}", field="angle_tol_deg")
+        if self.distance_tol <= 0:
+            raise MeshError("must be > 0 [m]", field="distance_tol")
+
+
+def extract_features(env: Environment | trimesh.Trimesh, *, angle_tol_deg: float = 1.0,
+                     distance_tol: float = 0.002, min_plane_area: float = 0.005,
+                     min_cylinder_length: float = 0.05, cylinder_max_radius: float = 0.15,
+                     min_plane_width: float = 0.01, min_cylinder_arc_deg: float = 180.0,
+                     smooth_angle_deg: float = 40.0, cylinder_normal_tol_deg: float = 20.0) -> FeatureSet:
+    """Planar and cylindrical support features of an environment.
+
+    Args:
+        env: the workstation, or a single mesh [m] (object name ``"mesh"``).
+        angle_tol_deg: angle tolerance of exact facets and plane merging [deg].
+        distance_tol: plane-distance and cylinder-fit tolerance [m].
+        min_plane_area: smallest planar face reported [m^2].
+        min_cylinder_length: shortest cylinder reported [m].
+        cylinder_max_radius: largest cylinder radius reported [m].
+        min_plane_width: narrowest planar face reported [m].
+        min_cylinder_arc_deg: smallest arc a cylinder must cover to be reported [deg].
+        smooth_angle_deg: dihedral angle that separates smooth regions [deg].
+        cylinder_normal_tol_deg: RMS tilt of normals allowed on a cylinder [deg].
+
+    Returns:
+        The features, named ``<object>/plane<i>`` and ``<object>/cylinder<i>``.
+
+    Raises:
+        MeshError: a setting is out of range or ``env`` is not an Environment / Trimesh.
+    """
+    s = ExtractionSettings(angle_tol_deg=angle_tol_deg, distance_tol=distance_tol,
+                           min_plane_area=min_plane_area, min_plane_width=min_plane_width,
+                           min_cylinder_length=min_cylinder_length, cylinder_max_radius=cylinder_max_radius,
+                           min_cylinder_arc_deg=min_cylinder_arc_deg, smooth_angle_deg=smooth_angle_deg,
+                           cylinder_normal_tol_deg=cylinder_normal_tol_deg)
+    if isinstance(env, trimesh.Trimesh):
+        env = Environment.from_meshes({"mesh": env})
+    if not isinstance(env, Environment):
+        raise MeshError(f"expected an Environment or a trimesh.Trimesh, got {type(env).__name__}", field="env")
+    planes: list[PlanarFeature] = []
+    cylinders: list[CylinderFeature] = []
+    for obj in env.objects:
+        p, c = _object_features(obj, s)
+        planes.extend(p)
+        cylinders.extend(c)
+    return FeatureSet(tuple(planes), tuple(cylinders))
+
+
+# --------------------------------------------------------------------------------------------
+# per-object pipeline
+
+
+@dataclass
+class _Mesh:
+    """Per-face arrays of one object's mesh."""
+
+    V: np.ndarray  # (nv, 3)
+    F: np.ndarray  # (nf, 3)
+    N: np.ndarray  # (nf, 3) unit face normals (winding)
+    A: np.ndarray  # (nf,) face areas
+    C: np.ndarray  # (nf, 3) face centroids
+    adj: np.ndarray  # (ne, 2) adjacent face pairs
+    ang: np.ndarray  # (ne,) dihedral angles [rad]
+
+
+def _components(n: int, edges: np.ndarray) -> np.ndarray:
+    """Connected-component label per node of an undirected graph (edges (k, 2))."""
+    if len(edges) == 0:
+        return np.arange(n)
+    g = coo_matrix((np.ones(len(edges), dtype=np.int8), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
+@dataclass
+class _GroupStats:
+    """Plane statistics of face groups (labels 0..ng-1; faces with label -1 ignored)."""
+
+    area: np.ndarray  # (ng,)
+    normal: np.ndarray  # (ng, 3) unit area-weighted mean normal
+    centroid: np.ndarray  # (ng, 3) area centroid
+    max_dist: np.ndarray  # (ng,) largest vertex distance to the plane
+    min_cos: np.ndarray  # (ng,) smallest cosine between a face normal and the mean normal
+
+
+def _group_stats(m: _Mesh, labels: np.ndarray, ng: int) -> _GroupStats:
+    sel = labels >= 0
+    lab = labels[sel]
+    A, N, C = m.A[sel], m.N[sel], m.C[sel]
+    area = np.bincount(lab, A, ng)
+    nsum = np.column_stack([np.bincount(lab, A * N[:, k], ng) for k in range(3)])
+    csum = np.column_stack([np.bincount(lab, A * C[:, k], ng) for k in range(3)])
+    nn = np.linalg.norm(nsum, axis=1)
+    normal = nsum / np.where(nn > 0, nn, 1.0)[:, None]
+    centroid = csum / np.where(area > 0, area, 1.0)[:, None]
+    nrm, cen = normal[lab], centroid[lab]
+    tri = m.V[m.F[sel]]  # (k, 3, 3)
+    d = np.abs(np.einsum("kij,kj->ki", tri - cen[:, None, :], nrm)).max(axis=1)
+    cosv = np.einsum("ij,ij->i", N, nrm)
+    idx = np.arange(ng)
+    max_dist = np.asarray(ndimage.maximum(d, lab, idx), dtype=float).reshape(ng) if len(lab) else np.zeros(ng)
+    min_cos = np.asarray(ndimage.minimum(cosv, lab, idx), dtype=float).reshape(ng) if len(lab) else np.ones(ng)
+    empty = area <= 0
+    max_dist[empty], min_cos[empty] = 0.0, 1.0
+    return _GroupStats(area, normal, centroid, max_dist, min_cos)
+
+
+def _object_features(obj: EnvironmentObject, s: ExtractionSettings
+                     ) -> tuple[list[PlanarFeature], list[CylinderFeature]]:
+    mesh = obj.mesh
+    m = _Mesh(V=np.asarray(mesh.vertices, dtype=float), F=np.asarray(mesh.faces, dtype=np.int64),
+              N=np.asarray(mesh.face_normals, dtype=float), A=np.asarray(mesh.area_faces, dtype=float),
+              C=np.asarray(mesh.triangles_center, dtype=float), adj=np.asarray(mesh.face_adjacency),
+              ang=np.asarray(mesh.face_adjacency_angles, dtype=float))
+    nf = len(m.F)
+    smooth = _components(nf, m.adj[m.ang < math.radians(s.smooth_angle_deg)])
+    nc = int(smooth.max()) + 1
+    st = _group_stats(m, smooth, nc)
+    flat = (st.max_dist <= s.distance_tol) & (st.min_cos > math.cos(math.radians(s.smooth_angle_deg)))
+
+    # plane-group label per face: smooth planar regions first
+    group = np.full(nf, -1, dtype=np.int64)
+    flat_ids = np.flatnonzero(flat)
+    remap = np.full(nc, -1, dtype=np.int64)
+    remap[flat_ids] = np.arange(len(flat_ids))
+    group = remap[smooth]
+    ng = len(flat_ids)
+
+    # non-planar regions: cylinders, else exact facets
+    cylinders: list[CylinderFeature] = []
+    leftover = np.zeros(nf, dtype=bool)
+    rest = np.flatnonzero(~flat)
+    if len(rest):
+        order = np.argsort(smooth, kind="stable")
+        starts = np.searchsorted(smooth[order], np.arange(nc + 1))
+        for c in rest:
+            faces = order[starts[c]:starts[c + 1]]
+            consumed, feat = _fit_cylinder(m, faces, s, obj.name)
+            if feat is not None:
+                cylinders.append(feat)
+            if not consumed:
+                leftover[faces] = True
+    if leftover.any():
+        fine_edges = m.adj[(m.ang < math.radians(s.angle_tol_deg)) & leftover[m.adj[:, 0]]
+                           & leftover[m.adj[:, 1]]]
+        fine = _components(nf, fine_edges)
+        fl = np.where(leftover, fine, -1)
+        uniq, inv = np.unique(fl[leftover], return_inverse=True)
+        lab = np.full(nf, -1, dtype=np.int64)
+        lab[leftover] = inv
+        fst = _group_stats(m, lab, len(uniq))
+        ok = fst.max_dist <= s.distance_tol
+        newid = np.full(len(uniq), -1, dtype=np.int64)
+        newid[ok] = ng + np.arange(int(ok.sum()))
+        group = np.where(leftover, newid[np.maximum(lab, 0)], group)
+        ng += int(ok.sum())
+
+    group, ng = _merge_adjacent(m, group, ng, s)
+    planes = _planes_of_groups(m, group, ng, s, obj.name)
+
+    planes.sort(key=lambda f: (-round(f.area, 9), *np.round(f.origin, 6)))
+    cylinders.sort(key=lambda f: (-round(f.length, 9), *np.round(f.p1, 6)))
+    planes = [_renamed_plane(f, f"{obj.name}/plane{i}") for i, f in enumerate(planes)]
+    cylinders = [CylinderFeature(f"{obj.name}/cylinder{i}", obj.name, f.radius, f.p1, f.p2, f.rms_error)
+                 for i, f in enumerate(cylinders)]
+    return planes, cylinders
+
+
+def _renamed_plane(f: PlanarFeature, name: str) -> PlanarFeature:
+    return PlanarFeature(name, f.object_name, f.origin, f.normal, f.x_axis, f.outline, f.holes, f.area)
+
+
+def _merge_adjacent(m: _Mesh, group: np.ndarray, ng: int, s: ExtractionSettings) -> tuple[np.ndarray, int]:
+    """Merge adjacent plane groups that agree within the tolerances (if the union stays planar)."""
+    if ng < 2:
+        return group, ng
+    ga, gb = group[m.adj[:, 0]], group[m.adj[:, 1]]
+    cross = (ga >= 0) & (gb >= 0) & (ga != gb)
+    if not cross.any():
+        return group, ng
+    pairs = np.unique(np.sort(np.column_stack([ga[cross], gb[cross]]), axis=1), axis=0)
+    st = _group_stats(m, group, ng)
+    na, nb = st.normal[pairs[:, 0]], st.normal[pairs[:, 1]]
+    ca, cb = st.centroid[pairs[:, 0]], st.centroid[pairs[:, 1]]
+    ok = ((np.einsum("ij,ij->i", na, nb) > math.cos(math.radians(s.angle_tol_deg)))
+          & (np.abs(np.einsum("ij,ij->i", cb - ca, na)) <= s.distance_tol)
+          & (np.abs(np.einsum("ij,ij->i", ca - cb, nb)) <= s.distance_tol))
+    if not ok.any():
+        return group, ng
+    merged = _components(ng, pairs[ok])
+    _, merged = np.unique(merged, return_inverse=True)
+    nm = int(merged.max()) + 1
+    cand = np.where(group >= 0, merged[np.maximum(group, 0)], -1)
+    mst = _group_stats(m, cand, nm)
+    bad = mst.max_dist > s.distance_tol
+    if bad.any():  # keep the constituents of a union that is no longer planar
+        keep_old = (group >= 0) & bad[np.maximum(cand, 0)]
+        cand = np.where(keep_old, nm + group, cand)
+        _, inv = np.unique(cand[cand >= 0], return_inverse=True)
+        out = np.full_like(cand, -1)
+        out[cand >= 0] = inv
+        return out, int(inv.max()) + 1
+    return cand, nm
+
+
+# --------------------------------------------------------------------------------------------
+# cylinders
+
+
+def _fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares circle (centre (2,), radius): algebraic fit, then Gauss-Newton (geometric)."""
+    mu = xy.mean(axis=0)
+    p = xy - mu
+    A = np.column_stack([2 * p, np.ones(len(p))])
+    b = (p * p).sum(axis=1)
+    sol = np.linalg.lstsq(A, b, rcond=None)[0]
+    c = sol[:2]
+    r = math.sqrt(max(sol[2] + c @ c, 1e-18))
+    for _ in range(10):
+        d = p - c
+        rho = np.linalg.norm(d, axis=1)
+        rho = np.where(rho > 0, rho, 1e-12)
+        res = rho - r
+        J = np.column_stack([-d / rho[:, None], -np.ones(len(p))])
+        step = np.linalg.lstsq(J, -res, rcond=None)[0]
+        c = c + step[:2]
+        r = r + step[2]
+        if np.abs(step).max() < 1e-12:
+            break
+    return c + mu, float(abs(r))
+
+
+def _cyl_residual(P: np.ndarray, a: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
+    """Radial residuals ``|(P - c) x a| - r`` of points to a cylinder (unit axis a through c)."""
+    return np.linalg.norm(np.cross(P - c, a), axis=1) - r
+
+
+def _cyl_unpack(x: np.ndarray, a: np.ndarray, c: np.ndarray, r: float, e1: np.ndarray, e2: np.ndarray,
+                scale: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Cylinder moved by the local parameters x = (axis tilt 1, 2, axis shift 1, 2, radius change)."""
+    an = a + x[0] * e1 + x[1] * e2
+    return an / np.linalg.norm(an), c + scale * (x[2] * e1 + x[3] * e2), r + scale * x[4]
+
+
+def _refine_cylinder(P: np.ndarray, a: np.ndarray, c: np.ndarray, r: float, iters: int = 15
+                     ) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Gauss-Newton on the radial residuals (axis direction, axis point, radius).
+
+    Returns (unit axis, axis point, radius, RMS residual [m]).
+    """
+    best = _cyl_residual(P, a, c, r)
+    best_rms = float(np.sqrt(np.mean(best**2)))
+    scale = max(r, 1e-3)
+    h = 1e-7
+    for _ in range(iters):
+        e1 = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        J = np.column_stack([(_cyl_residual(P, *_cyl_unpack(h * np.eye(5)[k], a, c, r, e1, e2, scale)) - best) / h
+                             for k in range(5)])
+        step = np.linalg.lstsq(J, -best, rcond=None)[0]
+        a_n, c_n, r_n = _cyl_unpack(step, a, c, r, e1, e2, scale)
+        res_n = _cyl_residual(P, a_n, c_n, r_n)
+        rms_n = float(np.sqrt(np.mean(res_n**2)))
+        if rms_n >= best_rms:
+            break
+        a, c, r, best, best_rms = a_n, c_n, r_n, res_n, rms_n
+        if np.abs(step).max() < 1e-10:
+            break
+    return a, c, float(abs(r)), best_rms
+
+
+def _fit_cylinder(m: _Mesh, faces: np.ndarray, s: ExtractionSettings, obj_name: str
+                  ) -> tuple[bool, CylinderFeature | None]:
+    """(is the region a cylindrical surface, the support feature if it is a reportable one)."""
+    if len(faces) < 4:
+        return False, None
+    verts = np.unique(m.F[faces])
+    P = m.V[verts]
+    if float(np.ptp(P, axis=0).max()) < min(s.min_cylinder_length, 2 * s.distance_tol):
+        return False, None
+    N, A = m.N[faces], m.A[faces]
+    M = (N * A[:, None]).T @ N / A.sum()
+    w, U = np.linalg.eigh(M)
+    if w[0] > math.sin(math.radians(s.cylinder_normal_tol_deg)) ** 2 or w[1] < 0.02:
+        return False, None  # normals not on a great circle, or all nearly parallel (not curved)
+    a = U[:, 0]
+    a = a if a[np.argmax(np.abs(a))] > 0 else -a
+    e1 = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    o = P.mean(axis=0)
+    xy = np.column_stack([(P - o) @ e1, (P - o) @ e2])
+    c2, r = _fit_circle(xy)
+    rms = float(np.sqrt(np.mean((np.linalg.norm(xy - c2, axis=1) - r) ** 2)))
+    if np.isfinite(rms) and rms > 1e-6 * max(r, 1e-3):
+        # noisy normals give a rough axis: refine all five parameters on the vertices
+        a, axis_pt, r, rms = _refine_cylinder(P, a, o + c2[0] * e1 + c2[1] * e2, r)
+        a = a if a[np.argmax(np.abs(a))] > 0 else -a
+        e1 = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        xy = np.column_stack([(P - o) @ e1, (P - o) @ e2])
+        c2 = np.array([(axis_pt - o) @ e1, (axis_pt - o) @ e2])
+    d = xy - c2
+    if not np.isfinite(rms) or rms > s.distance_tol or r <= 2 * s.distance_tol:
+        return False, None
+    # convex (outer surface) when face normals point away from the axis
+    cen = m.C[faces] - o
+    radial = np.column_stack([cen @ e1, cen @ e2]) - c2
+    nrm2 = np.column_stack([N @ e1, N @ e2])
+    convex = float((A * np.einsum("ij,ij->i", radial, nrm2) / np.maximum(np.linalg.norm(radial, axis=1), 1e-12)
+                    ).sum() / A.sum()) > 0
+    phi = np.sort(np.arctan2(d[:, 1], d[:, 0]))
+    gaps = np.diff(np.concatenate([phi, phi[:1] + 2 * np.pi]))
+    arc_deg = math.degrees(2 * np.pi - gaps.max())
+    t = (P - o) @ a
+    axis_pt = o + c2[0] * e1 + c2[1] * e2
+    p1, p2 = axis_pt + t.min() * a, axis_pt + t.max() * a
+    length = float(t.max() - t.min())
+    if (convex and r <= s.cylinder_max_radius and length >= s.min_cylinder_length
+            and arc_deg >= s.min_cylinder_arc_deg):
+        return True, CylinderFeature(f"{obj_name}/cylinder", obj_name, r, p1, p2, rms)
+    return True, None
+
+
+# --------------------------------------------------------------------------------------------
+# planes
+
+
+def _plane_x_axis(n: np.ndarray) -> np.ndarray:
+    z = np.array([0.0, 0.0, 1.0])
+    h = np.cross(z, n)
+    if np.linalg.norm(h) > math.sin(math.radians(1.0)):
+        return h / np.linalg.norm(h)
+    ref = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
+    x = ref - (ref @ n) * n
+    return x / np.linalg.norm(x)
+
+
+def _planes_of_groups(m: _Mesh, group: np.ndarray, ng: int, s: ExtractionSettings, obj_name: str
+                      ) -> list[PlanarFeature]:
+    if ng == 0:
+        return []
+    st = _group_stats(m, group, ng)
+    cand = np.flatnonzero(st.area >= s.min_plane_area * 0.5)
+    if len(cand) == 0:
+        return []
+    sel = np.flatnonzero(group >= 0)
+    order = sel[np.argsort(group[sel], kind="stable")]
+    starts = np.searchsorted(group[order], np.arange(ng + 1))
+    out: list[PlanarFeature] = []
+    for g in cand:
+        faces = order[starts[g]:starts[g + 1]]
+        out.extend(_plane_features(m, faces, st.normal[g], st.centroid[g], s, obj_name))
+    return out
+
+
+def _plane_features(m: _Mesh, faces: np.ndarray, n: np.ndarray, c: np.ndarray, s: ExtractionSettings,
+                    obj_name: str) -> list[PlanarFeature]:
+    x = _plane_x_axis(n)
+    y = np.cross(n, x)
+    Ff = m.F[faces]
+    e = Ff[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key = np.minimum(e[:, 0], e[:, 1]) * len(m.V) + np.maximum(e[:, 0], e[:, 1])
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    bnd = e[cnt[inv.ravel()] == 1]
+    if len(bnd) < 3:
+        return []
+    d = m.V[bnd] - c  # (k, 2, 3)
+    seg = np.stack([d @ x, d @ y], axis=-1)  # (k, 2, 2)
+    pieces = shapely.get_parts(shapely.polygonize(shapely.linestrings(seg)))
+    if len(pieces) == 0:
+        return []
+    # keep the arrangement faces that lie on the group's triangles
+    td = m.V[Ff] - c
+    tri = np.stack([td @ x, td @ y], axis=-1)  # (t, 3, 2)
+    pts = shapely.get_coordinates(shapely.point_on_surface(pieces))
+    inside = _points_in_triangles(pts, tri)
+    kept = [p for p, k in zip(pieces, inside, strict=True) if k]
+    if not kept:
+        return []
+    region = shapely.union_all(kept)
+    out = []
+    for poly in shapely.get_parts(region):
+        poly = shapely.simplify(poly, s.distance_tol / 2, preserve_topology=True)
+        if poly.is_empty or poly.geom_type != "Polygon":
+            continue
+        poly = shapely.orient_polygons(poly) if hasattr(shapely, "orient_polygons") else \
+            shapely.geometry.polygon.orient(poly, 1.0)
+        if poly.area < s.min_plane_area:
+            continue
+        env = shapely.oriented_envelope(poly)
+        ex = np.asarray(env.exterior.coords)
+        sides = np.linalg.norm(np.diff(ex[:3], axis=0), axis=1)
+        if sides.min() < s.min_plane_width:
+            continue
+        cu, cv = poly.centroid.x, poly.centroid.y
+        origin = c + cu * x + cv * y
+        outline = np.asarray(poly.exterior.coords)[:-1] - [cu, cv]
+        holes = tuple(np.asarray(h.coords)[:-1] - [cu, cv] for h in poly.interiors)
+        out.append(PlanarFeature(f"{obj_name}/plane", obj_name, origin, n, x, outline, holes, float(poly.area)))
+    return out
+
+
+def _points_in_triangles(pts: np.ndarray, tri: np.ndarray, chunk: int = 200_000) -> np.ndarray:
+    """For each 2-D point, whether it lies in any of the triangles (t, 3, 2)."""
+    res = np.zeros(len(pts), dtype=bool)
+    a, b, cc = tri[:, 0], tri[:, 1], tri[:, 2]
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    for i, p in enumerate(pts):
+        box = np.flatnonzero(np.all((lo <= p + 1e-12) & (hi >= p - 1e-12), axis=1))
+        for j in range(0, len(box), chunk):
+            k = box[j:j + chunk]
+            d1 = _cross2(b[k] - a[k], p - a[k])
+            d2 = _cross2(cc[k] - b[k], p - b[k])
+            d3 = _cross2(a[k] - cc[k], p - cc[k])
+            neg = (d1 < 0) | (d2 < 0) | (d3 < 0)
+            pos = (d1 > 0) | (d2 > 0) | (d3 > 0)
+            if np.any(~(neg & pos)):
+                res[i] = True
+                break
+    return res
+
+
+def _cross2(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
