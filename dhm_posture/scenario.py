@@ -597,6 +597,8 @@ def _problems(exc: ValidationError) -> list[tuple[str, str]]:
             parent = _model_at(loc[:-1])
             valid = f"; valid keys are: {', '.join(parent.model_fields)}" if parent is not None else ""
             msg = f"unknown key {loc[-1]!r}{valid}"
+        elif e["type"] == "string_pattern_mismatch":
+            msg = "use letters, digits, '_', '.' and '-' only (no spaces), starting with a letter or digit"
         elif e["type"] == "missing" and loc and isinstance(loc[-1], int):
             msg = f"too few numbers (item {loc[-1]} is missing)"
             loc = loc[:-1]

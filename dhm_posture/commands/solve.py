@@ -1,0 +1,119 @@
+"""``dhm-posture solve``: alternative supported postures for a scenario file.
+
+Loads and builds the scenario (``environments/*.yaml``), runs
+:func:`~dhm_posture.environment.alternatives.find_postures`, writes ``summary.json``,
+``run.json`` and one ``posture_<id>.json`` per posture into the results folder and prints a
+summary table. An infeasible task is a normal result (exit status 0, the reason is printed);
+bad input exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+from pathlib import Path
+from typing import Any, TextIO
+
+from dhm_posture.environment import alternatives
+from dhm_posture.environment.alternatives import PostureSet
+from dhm_posture.scenario import BuiltScenario, load_scenario
+
+NAME = "solve"
+HELP = "find alternative supported postures for a scenario file and write a results folder"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, help="scenario file (YAML), e.g. environments/a_reach_over_box.yaml")
+    p.add_argument("-o", "--out", type=Path, default=None,
+                   help="results folder (default: results/<scenario name>[/<variant>])")
+    p.add_argument("--variant", default=None, help="solve this variant of the scenario (see its 'variants')")
+    p.add_argument("--no-collision", action="store_true",
+                   help="do not enforce body-environment separation (faster; postures may penetrate)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+class _Progress:
+    """``progress(step, done, total)`` callback drawing a tqdm bar per step on stderr."""
+
+    def __init__(self, stream: TextIO | None = None, *, disable: bool = False) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.disable = disable
+        self.step: str | None = None
+        self.bar: Any = None
+
+    def __call__(self, step: str, done: int, total: int) -> None:
+        from tqdm import tqdm
+
+        if step != self.step or self.bar is None:
+            self.close()
+            self.step = step
+            self.bar = tqdm(total=total, desc=step, file=self.stream, disable=self.disable, leave=False,
+                            unit="set")
+        if total != self.bar.total:
+            self.bar.total = total
+            self.bar.refresh()
+        self.bar.update(max(0, done - self.bar.n))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _fmt(v: Any, scale: float = 1.0, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{float(v) * scale:.{digits}f}"
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """The summary table: id, status, supports, lambda_overall, ZMP margin [mm], file."""
+    head = ("id", "status", "supports", "lambda_overall", "ZMP margin [mm]", "file")
+    body = [(str(r["id"]), str(r["status"]), ", ".join(r["supports"]) or "(none)", _fmt(r["lambda_overall"]),
+             _fmt(r["zmp_margin_m"], 1000.0, 1), str(r["file"])) for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(b, widths, strict=True)) for b in body]
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def solve_scenario(built: BuiltScenario, *, collision: bool = True, quiet: bool = False) -> PostureSet:
+    """Run :func:`find_postures` on a built scenario (with a tqdm progress bar on stderr)."""
+    selection = built.selection
+    if not collision:
+        selection = dataclasses.replace(selection, collision_free=False)
+    progress = _Progress(disable=quiet)
+    try:
+        # looked up on the module so that tests can replace it
+        return alternatives.find_postures(built.model, built.task, built.environment, stance=built.stance,
+                                          options=built.options, selection=selection, progress=progress)
+    finally:
+        progress.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    built = scenario.build(args.variant)
+    out = args.out
+    if out is None:
+        out = Path("results") / built.name
+        if built.variant is not None:
+            out = out / built.variant
+    print(f"scenario {built.label}: {built.model!r}, task {built.task.end_effector} -> "
+          f"{[round(float(x), 4) for x in built.task.target.position]} m, "
+          f"{len(built.environment)} environment objects")
+    postures = solve_scenario(built, collision=not args.no_collision, quiet=args.quiet)
+    folder = alternatives.write_results(postures, out)
+    print(format_table(postures.summary()))
+    if postures.support_needed:
+        print(f"support needed: {postures.support_reason}")
+    if postures.status != "feasible":
+        print(postures.reason or "no feasible posture")
+    else:
+        best = postures.feasible[0]
+        print(f"best: {best.id} ({', '.join(best.supports) or 'no support'})")
+    print(f"results in {folder}")
+    return 0
