@@ -15,7 +15,8 @@ from dhm_posture.environment.collision import (
     CollisionInputError,
     body_capsules,
 )
-from dhm_posture.errors import DhmPostureError, UnknownSegment
+from dhm_posture.environment.meshes import Environment, UnknownObject
+from dhm_posture.errors import DhmPostureError, UnknownSegment, UnknownSite
 from dhm_posture.model.human import HumanModel
 from dhm_posture.model.urdf import to_urdf
 from dhm_posture.solve.pipeline import root_pose
@@ -294,6 +295,22 @@ def test_accepts_result_style_frames_and_serialises(model, standing):
     json.dumps([p.to_dict() for p in chk.separating_planes(standing, tolerance=1.0)])
 
 
+def test_environment_objects_and_contact_pairs(model, standing):
+    env = Environment.from_meshes({"chair/seat": table(0.3), "chair/seat_pad": trimesh.creation.box(
+        bounds=((-0.5, -0.5, 2.0), (0.5, 0.5, 2.1)))}, mu=0.6)
+    chk = CollisionChecker(model, env)
+    assert chk.object_names == ("chair/seat", "chair/seat_pad")
+    r_thigh = next(c.radius for c in body_capsules(model) if c.segment == "r_thigh")
+    assert -chk.max_depth(standing) == pytest.approx(0.3 - r_thigh, abs=1e-6)
+    contacts = [{"site": "r_palm", "surface": "chair/seat/plane2#1"},
+                {"site": "pelvis_seat", "surface": "chair/seat_pad"}]
+    assert chk.contact_pairs(contacts) == (("r_hand", "chair/seat"), ("pelvis", "chair/seat_pad"))
+    with pytest.raises(CollisionInputError, match="no environment object"):
+        chk.contact_pairs([{"site": "r_palm", "surface": "desk/plane0"}])
+    with pytest.raises(UnknownSite):
+        chk.contact_pairs([{"site": "r_elbow_tip", "surface": "chair/seat"}])
+
+
 # ------------------------------------------------------------------------------------------- errors
 def test_bad_input_raises(model, standing):
     box = trimesh.creation.box(extents=(1, 1, 1))
@@ -309,7 +326,7 @@ def test_bad_input_raises(model, standing):
         chk.distances(partial)
     with pytest.raises(CollisionInputError, match="4x4"):
         chk.distances({**standing, "head": np.eye(3)})
-    with pytest.raises(CollisionInputError, match="unknown object"):
+    with pytest.raises(UnknownObject, match="nope"):
         chk.penetrations(standing, allowed=[("head", "nope")])
     with pytest.raises(UnknownSegment):
         chk.penetrations(standing, allowed=[("tail", "b")])

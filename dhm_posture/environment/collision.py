@@ -60,6 +60,7 @@ import coal
 import numpy as np
 import trimesh
 
+from dhm_posture.environment.meshes import Environment, UnknownObject
 from dhm_posture.errors import DhmPostureError, UnknownSegment
 from dhm_posture.model.human import HumanModel
 
@@ -402,7 +403,7 @@ class CollisionChecker:
             non-finite mesh.
     """
 
-    def __init__(self, model: HumanModel, environment: _HasObjects, *, margin: float = 0.0,
+    def __init__(self, model: HumanModel, environment: Environment | _HasObjects, *, margin: float = 0.0,
                  exact_within: float = 0.25) -> None:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise CollisionInputError(f"margin={margin!r} must be a finite distance >= 0 [m]")
@@ -475,10 +476,37 @@ class CollisionChecker:
             if seg not in self.model.segment_names:
                 raise UnknownSegment(seg, self.model.segment_names)
             if obj not in self.object_names:
-                raise CollisionInputError(f"allowed pair ({seg!r}, {obj!r}): unknown object; objects are "
-                                          f"{', '.join(self.object_names)}")
+                raise UnknownObject(obj, self.object_names)
             out.add((seg, obj))
         return out
+
+    def contact_pairs(self, contacts: Iterable[Any]) -> tuple[tuple[str, str], ...]:
+        """The (segment, object_name) pairs of designated contacts, for ``allowed``.
+
+        Args:
+            contacts: items with ``site`` and ``surface`` (e.g. :attr:`PostureResult.contacts`, or
+                mappings with those keys). A surface belongs to the object whose name it equals or
+                starts with followed by ``/`` (feature names are ``"<object>/plane<i>"``); the
+                longest such object name wins.
+
+        Returns:
+            One pair per contact: the segment carrying the site and the touched object.
+
+        Raises:
+            UnknownSite: a site the model does not have.
+            CollisionInputError: a surface that names no environment object.
+        """
+        out = []
+        for c in contacts:
+            site = c["site"] if isinstance(c, Mapping) else c.site
+            surface = str(c["surface"] if isinstance(c, Mapping) else c.surface)
+            seg = self.model.site(site).segment
+            owners = [n for n in self.object_names if surface == n or surface.startswith(n + "/")]
+            if not owners:
+                raise CollisionInputError(f"contact at {site!r}: surface {surface!r} belongs to no environment "
+                                          f"object; objects are {', '.join(self.object_names)}")
+            out.append((seg, max(owners, key=len)))
+        return tuple(out)
 
     # ------------------------------------------------------------------ queries
     def distances(self, segment_frames: Mapping[str, Any]) -> list[Penetration]:
