@@ -31,6 +31,7 @@ from dhm_posture.environment.selection import (
     contact_sets,
     counter_moment,
     feasible_features,
+    monitored_joints,
     reachable_features,
     support_candidates,
     support_need,
@@ -176,6 +177,11 @@ class _Solver:
         m = self.model
         r = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options,
                                    initial=initial)
+        if initial is not None:
+            # the problem is non-convex: also start from the default postures, keep the better optimum
+            r2 = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options)
+            if r2.feasible and (not r.feasible or r2.lambda_overall < r.lambda_overall):
+                r = r2
         if self.checker is None or not r.segment_frames:
             return r, float("nan")
         allowed = self.allowed(supports, objects)
@@ -207,8 +213,10 @@ class _Solver:
 def _mesh_distance(mesh: Any, point: np.ndarray) -> float:
     import trimesh
 
-    _, d, _ = trimesh.proximity.closest_point(mesh, np.asarray(point, float)[None, :])
-    return float(d[0])
+    tris = np.asarray(mesh.triangles)
+    pts = np.repeat(np.asarray(point, float)[None, :], len(tris), axis=0)
+    cp = trimesh.triangles.closest_point(tris, pts)
+    return float(np.min(np.linalg.norm(cp - pts, axis=1)))
 
 
 def _q(model: HumanModel, r: PostureResult) -> np.ndarray:
@@ -296,7 +304,8 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
     sets: list[ContactSet] = []
     if cm is not None:
         feas = feasible_features(near, cm, selection.eps0)
-        cands = {s: support_candidates(model, r0, reachable_features(model, r0, feas, s), s, selection, mu)
+        cands = {s: support_candidates(model, r0, reachable_features(model, r0, feas, s, reach_margin=selection.reach_margin),
+                                    s, selection, mu)
                  for s in sites}
         sets = contact_sets(cands, stance, task, selection)
     timings["selection"] = time.perf_counter() - t
@@ -313,6 +322,8 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
     if progress is not None:
         progress("contact sets", len(sets), len(sets))
     timings["supported"] = time.perf_counter() - t
+    if selection.require_benefit:
+        _mark_no_benefit(out, task)
     _finish(out, selection, model)
     if not any(a.result.feasible for a in out.alternatives):
         reasons = "; ".join(sorted({a.result.reason_code or "?" for a in out.alternatives}))
@@ -320,6 +331,28 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
                       + (f"none of the {len(sets)} contact sets gives a feasible posture ({reasons})" if sets
                          else "no support feature within reach can supply the counter-moment"))
     return out
+
+
+def _mark_no_benefit(out: PostureSet, task: Task) -> None:
+    """Supported postures that do not lower both lambda_overall and the monitored joints' effort
+    below the (feasible) unsupported posture's are marked ``no-benefit`` (sec. 3.1: support is
+    taken to relieve the body; a support that loads it more is not an alternative)."""
+    base = out.alternatives[0].result
+    if not base.feasible:
+        return
+    joints = monitored_joints(task)
+    ref = max(base.lambda_joint.get(j, 0.0) for j in joints)
+    for a in out.alternatives[1:]:
+        r = a.result
+        if not r.feasible:
+            continue
+        lam = max(r.lambda_joint.get(j, 0.0) for j in joints)
+        if r.lambda_overall >= base.lambda_overall or lam >= ref:
+            r.status = "infeasible"
+            r.reason_code = "no-benefit"
+            r.reason = (f"no-benefit: with this support lambda_overall = {r.lambda_overall:.3f} and "
+                        f"{'/'.join(joints)} effort = {lam:.3f}, not both below the unsupported posture's "
+                        f"({base.lambda_overall:.3f}, {ref:.3f})")
 
 
 def _finish(out: PostureSet, selection: SelectionOptions, model: HumanModel) -> PostureSet:

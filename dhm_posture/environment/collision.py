@@ -408,7 +408,8 @@ class CollisionChecker:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise CollisionInputError(f"margin={margin!r} must be a finite distance >= 0 [m]")
         if not (exact_within >= 0.0):
-            raise CollisionInputError(f"exact_within={exact_within!r} must be a distance >= 0 [m] (or math.inf)")
+            raise CollisionInputError(f"exact_within={exact_within!r} must be a distance >= 0 [m] "
+                                      "(or math.inf)")
         self.exact_within = float(exact_within)
         objects = getattr(environment, "objects", None)
         if objects is None:
@@ -430,9 +431,11 @@ class CollisionChecker:
             self._T_capsule_to_segment.append(T)
         self.object_names: tuple[str, ...] = tuple(str(o.name) for o in objects)
         if len(set(self.object_names)) != len(self.object_names):
-            raise CollisionInputError(f"environment object names must be unique, got {list(self.object_names)}")
+            raise CollisionInputError("environment object names must be unique, got "
+                                      f"{list(self.object_names)}")
         self._pieces = [_pieces(o.name, o.mesh) for o in objects]
-        self._piece_boxes = [(np.array([p.lo for p in ps]), np.array([p.hi for p in ps])) for ps in self._pieces]
+        self._piece_boxes = [(np.array([p.lo for p in ps]), np.array([p.hi for p in ps]))
+                             for ps in self._pieces]
         self._identity = coal.Transform3s()
         self._dreq = coal.DistanceRequest()
         self._dreq.enable_signed_distance = True
@@ -460,8 +463,9 @@ class CollisionChecker:
         for c in self.capsules:
             if c.segment not in segment_frames:
                 missing = [s.segment for s in self.capsules if s.segment not in segment_frames]
-                raise CollisionInputError(f"segment_frames has no pose for {', '.join(missing)}; give a 4x4 "
-                                          f"world pose for every segment ({', '.join(self.model.segment_names)})")
+                raise CollisionInputError(
+                    f"segment_frames has no pose for {', '.join(missing)}; give a 4x4 world pose for every "
+                    f"segment ({', '.join(self.model.segment_names)})")
             T = np.asarray(segment_frames[c.segment], dtype=float)
             if T.shape != (4, 4) or not np.all(np.isfinite(T)):
                 raise CollisionInputError(f"segment_frames[{c.segment!r}] must be a finite 4x4 pose, "
@@ -503,8 +507,8 @@ class CollisionChecker:
             seg = self.model.site(site).segment
             owners = [n for n in self.object_names if surface == n or surface.startswith(n + "/")]
             if not owners:
-                raise CollisionInputError(f"contact at {site!r}: surface {surface!r} belongs to no environment "
-                                          f"object; objects are {', '.join(self.object_names)}")
+                raise CollisionInputError(f"contact at {site!r}: surface {surface!r} belongs to no "
+                                          f"environment object; objects are {', '.join(self.object_names)}")
             out.append((seg, max(owners, key=len)))
         return tuple(out)
 
@@ -684,7 +688,8 @@ class CollisionChecker:
                 return c.radius + self.margin
         raise UnknownSegment(segment, self.model.segment_names)
 
-    def capsule_end_points(self, segment: str, segment_frames: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    def capsule_end_points(self, segment: str,
+                           segment_frames: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         """World axis end points [m] of ``segment``'s capsule for the given segment frames."""
         for c in self.capsules:
             if c.segment == segment:

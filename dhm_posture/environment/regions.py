@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import shapely
+import shapely.ops
 
 from dhm_posture.contact.surfaces import PlanarRegion
 from dhm_posture.environment.features import PlanarFeature
@@ -129,6 +130,7 @@ def max_area_rectangle(polygon: shapely.Polygon, site: np.ndarray, *, half_size:
         return None
     if not inner.contains(pin):
         near = shapely.ops.nearest_points(inner, pin)[0]
+
         site = np.array([near.x, near.y])
         # step a little further in so the start square fits
         c = np.array(inner.representative_point().coords[0])

@@ -46,10 +46,17 @@ class SelectionOptions:
             foot are left out automatically).
         max_feature_distance: features farther than this from the pelvis are ignored [m].
         effort_threshold: support is needed when a monitored joint's effort lambda exceeds it
-            (sec. 3.2.1: torso for standing tasks, knees for sitting).
+            (sec. 3.2.1: torso for standing tasks, knees for sitting). The paper gives no value;
+            0.3 is the LOW/MEDIUM boundary of Fortini et al. (seed 004, Table I).
         eps0: tolerance of the feasible-direction set S, ``|x . a| < eps0`` (sec. 3.2.2).
         edges_per_feature: target sites on the x nearest edges of a planar feature (sec. 3.4).
         max_contact_sets: at most this many contact sets are solved (best-ranked by distance).
+        reach_margin: added to a limb's reach bound d_sup^U [m]: the reach test uses the joint
+            positions of the unsupported posture, and the trunk leans further once support is
+            taken (not in the paper; 0 reproduces its test).
+        require_benefit: when the unsupported posture is feasible, a supported one must have a
+            lower lambda_overall and a lower effort of the monitored joints, else it is reported
+            with ``reason_code="no-benefit"`` (not in the paper; sec. 3.1 gives the rationale).
         region_half_size: support regions are limited to this half-size around their target
             site [m] (different target sites on one face then give different regions).
         duplicate_tolerance_deg: postures whose joint angles differ by less than this RMS [deg]
@@ -60,18 +67,20 @@ class SelectionOptions:
 
     support_sites: tuple[str, ...] = ("l_palm", "r_palm", "l_sole", "r_sole")
     max_feature_distance: float = 1.5
-    effort_threshold: float = 0.5
+    effort_threshold: float = 0.3
     eps0: float = 0.5
     edges_per_feature: int = 2
     max_contact_sets: int = 12
     duplicate_tolerance_deg: float = 3.0
     region_half_size: float = 0.25
+    reach_margin: float = 0.2
+    require_benefit: bool = True
     collision_free: bool = True
     collision_tolerance: float = 0.005
 
     def __post_init__(self) -> None:
         for name in ("max_feature_distance", "effort_threshold", "eps0", "duplicate_tolerance_deg",
-                     "collision_tolerance", "region_half_size"):
+                     "collision_tolerance", "region_half_size", "reach_margin"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise SelectionError(f"selection.{name}={v!r} must be a finite number >= 0")
@@ -276,7 +285,7 @@ def limb_reach(model: HumanModel, site: str) -> LimbReach:
 
 
 def reachable_features(model: HumanModel, result: PostureResult, feasible: list[FeasibleFeature], site: str,
-                       *, eps4: float = 0.3, eps5: float = 0.3) -> list[FeasibleFeature]:
+                       *, eps4: float = 0.3, eps5: float = 0.3, reach_margin: float = 0.0) -> list[FeasibleFeature]:
     """The feasible features the limb ending at ``site`` can reach (sec. 3.3).
 
     Conditions: part of the feature within the limb's reach bounds from its driving joint; part of
@@ -301,7 +310,7 @@ def reachable_features(model: HumanModel, result: PostureResult, feasible: list[
             verts = np.vstack([verts, 0.5 * (f.p1 + f.p2)])
         dmin = f.distance_to(j)
         dmax = float(np.max(np.linalg.norm(verts - j, axis=1)))
-        if not (dmin < reach.upper and dmax > reach.lower):
+        if not (dmin < reach.upper + reach_margin and dmax > reach.lower):
             continue
         local = (verts - Lo) @ Lr
         if right and not np.any(local[:, 1] < 0.05):

@@ -11,7 +11,7 @@ __all__ = ["REASONS", "ContactResult", "PostureResult", "StageResult", "Status"]
 
 Status = Literal["feasible", "infeasible"]
 #: reason codes of an infeasible result
-REASONS = ("unreachable", "rom", "unstable", "over-strength", "friction", "collision", "solver")
+REASONS = ("unreachable", "rom", "unstable", "over-strength", "friction", "collision", "no-benefit", "solver")
 
 
 @dataclass(frozen=True)
