@@ -136,7 +136,8 @@ def test_capsule_vs_tessellated_rail(model, sections):
     d = pair(chk.distances(frames_with(model, horizontal((0.0, 0.1, 0.0), L))), SEG, "rail").distance
     assert 0.1 - r - R - 1e-9 <= d <= 0.1 - r - R + tess + 1e-9
     # above the flat end cap (z = 1): a many-sided facet, re-triangulated for coal's Convex
-    d = pair(chk.distances(frames_with(model, horizontal((0.0, 0.0, 1.0 + 0.04 + r), L))), SEG, "rail").distance
+    F = frames_with(model, horizontal((0.0, 0.0, 1.0 + 0.04 + r), L))
+    d = pair(chk.distances(F), SEG, "rail").distance
     assert d == pytest.approx(0.04, abs=1e-9)
     # penetrating the rail sideways by 1 cm
     T[:3, 3] = (R + r - 0.01, 0.0, 0.3)
@@ -145,7 +146,7 @@ def test_capsule_vs_tessellated_rail(model, sections):
     assert p.normal @ np.array([1.0, 0, 0]) > math.cos(math.radians(360 / sections) + 1e-3)
 
 
-# ------------------------------------------------------------------------------------------- sheet / non-convex
+# ------------------------------------------------------------------------------------ sheet / non-convex
 def test_flat_sheet_is_a_two_sided_surface(model):
     L, r = probe(model)
     sheet = trimesh.Trimesh([[-1, -1, 0.7], [1, -1, 0.7], [1, 1, 0.7], [-1, 1, 0.7]], [[0, 1, 2], [0, 2, 3]])
@@ -156,7 +157,8 @@ def test_flat_sheet_is_a_two_sided_surface(model):
                  SEG, "sheet").distance
         assert d == pytest.approx(0.05, abs=1e-9)
         # axis 1 cm from the sheet: the capsule crosses it by r - 0.01, escape to the axis' side
-        p = pair(chk.distances(frames_with(model, horizontal((0.0, 0.0, 0.7 + side * 0.01), L))), SEG, "sheet")
+        F = frames_with(model, horizontal((0.0, 0.0, 0.7 + side * 0.01), L))
+        p = pair(chk.distances(F), SEG, "sheet")
         assert p.depth == pytest.approx(r - 0.01, abs=1e-9)
         assert np.allclose(p.normal, (0, 0, side), atol=1e-12)
         assert p.point_env[2] == pytest.approx(0.7, abs=1e-9)
@@ -281,7 +283,8 @@ def test_separating_plane_removes_the_penetration(model, standing):
     assert after.distance == pytest.approx(0.002, abs=1e-5)  # exactly the requested clearance
     # a far pair gets no plane; an allowed pair gets none either
     assert all(p.segment != "head" for p in planes)
-    assert all(p.segment != "r_thigh" for p in chk.separating_planes(standing, allowed=[("r_thigh", "block")]))
+    kept = chk.separating_planes(standing, allowed=[("r_thigh", "block")])
+    assert all(p.segment != "r_thigh" for p in kept)
 
 
 def test_accepts_result_style_frames_and_serialises(model, standing):
