@@ -9,6 +9,9 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize_scalar
 
 from dhm_posture.environment.collision import (
     CollisionChecker,
@@ -117,6 +120,47 @@ def test_margin_inflates_every_capsule(model):
     d1 = pair(CollisionChecker.from_meshes(model, {"b": box}, margin=0.01).distances(F), SEG, "b").distance
     assert d0 == pytest.approx(0.1, abs=1e-6)
     assert d1 == pytest.approx(0.09, abs=1e-6)
+
+
+def _segment_box_distance(a: np.ndarray, b: np.ndarray, half: np.ndarray) -> float:
+    """Euclidean distance of segment a-b to the box |x| <= half (convex in the segment parameter)."""
+    def f(t: float) -> float:
+        return float(np.linalg.norm(np.maximum(np.abs(a + t * (b - a)) - half, 0.0)))
+    return float(minimize_scalar(f, bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-12}).fun)
+
+
+def _random_pose(rot: tuple[float, float, float], pos: tuple[float, float, float]) -> np.ndarray:
+    T = trimesh.transformations.euler_matrix(*rot)
+    T[:3, 3] = pos
+    return T
+
+
+coord = st.floats(-0.9, 0.9)
+angle = st.floats(-math.pi, math.pi)
+
+
+@settings(max_examples=60, deadline=None)
+@given(rot=st.tuples(angle, angle, angle), pos=st.tuples(coord, coord, coord))
+def test_random_capsule_vs_box_matches_the_reference(model, box_checker, rot, pos):
+    """Free: distance = segment-box distance - r. Penetrating: moving by depth along the normal just frees it."""
+    L, r = probe(model)
+    half = np.full(3, 0.5)
+    T = _random_pose(rot, pos)
+    a, b = T[:3, 3], T[:3, :3] @ np.array([0.0, 0.0, -L]) + T[:3, 3]
+    p = pair(box_checker.distances(frames_with(model, T)), SEG, "box")
+    ref = _segment_box_distance(a, b, half) - r
+    if ref > 1e-4:
+        assert p.distance == pytest.approx(ref, abs=1e-6)
+    elif _segment_box_distance(a, b, half) == 0.0 or ref < -1e-4:
+        assert p.depth > 0
+        out = p.normal * (p.depth + 1e-5)
+        assert _segment_box_distance(a + out, b + out, half) - r >= 0.0
+        short = p.normal * max(p.depth - 1e-3, 0.0)
+        assert _segment_box_distance(a + short, b + short, half) - r < 0.0
+        # the witness points: env point on the box surface, body point on the capsule surface
+        assert np.abs(np.abs(p.point_env) - 0.5).min() < 1e-5 and np.all(np.abs(p.point_env) <= 0.5 + 1e-6)
+        t = np.clip((p.point_body - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+        assert np.linalg.norm(p.point_body - (a + t * (b - a))) == pytest.approx(r, abs=1e-5)
 
 
 # ------------------------------------------------------------------------------------------- rail
