@@ -72,8 +72,8 @@ def scene(parts: dict[str, trimesh.Trimesh]) -> trimesh.Scene:
 #: box on the floor between the manikin and the table: near edge 0.25 m in front of the toes
 A_BOX = ((0.445, -0.30, 0.0), (0.845, 0.20, 0.35))        # 0.40 x 0.50 x 0.35 m
 A_TABLE = {"x": (0.87, 1.47), "y": (-0.60, 0.60), "top_z": 0.75}
-#: object to reach (right palm, palm down): 0.90 m in front of the pelvis, 0.05 m above the table
-A_TARGET = (0.90, -0.10, 0.80)
+#: object to reach (right palm, palm down): 0.975 m in front of the pelvis, 0.03 m above the table
+A_TARGET = (0.97, -0.10, 0.78)
 
 # ----------------------------------------------------------------------------- (b) Fig. 11
 B_FRONT_X = 0.45          # manikin-side face of the front panel [m]
