@@ -142,7 +142,7 @@ angle = st.floats(-math.pi, math.pi)
 @settings(max_examples=60, deadline=None)
 @given(rot=st.tuples(angle, angle, angle), pos=st.tuples(coord, coord, coord))
 def test_random_capsule_vs_box_matches_the_reference(model, box_checker, rot, pos):
-    """Free: distance = segment-box distance - r. Penetrating: moving by depth along the normal just frees it."""
+    """Free: distance = segment-box distance - r. Penetrating: moving by depth along the normal frees it."""
     L, r = probe(model)
     half = np.full(3, 0.5)
     T = _random_pose(rot, pos)
@@ -329,6 +329,31 @@ def test_separating_plane_removes_the_penetration(model, standing):
     assert all(p.segment != "head" for p in planes)
     kept = chk.separating_planes(standing, allowed=[("r_thigh", "block")])
     assert all(p.segment != "r_thigh" for p in kept)
+
+
+def test_one_plane_per_near_component(model, standing):
+    """Two separate blocks in one object, one in each thigh: one plane each, both satisfiable."""
+    r_thigh = next(c.radius for c in body_capsules(model) if c.segment == "r_thigh")
+    hip = abs(standing["r_thigh"][1, 3])
+    blocks = trimesh.util.concatenate([
+        trimesh.creation.box(bounds=((r_thigh - 0.02, -hip - 0.05, 0.6), (0.4, -hip + 0.05, 0.8))),
+        trimesh.creation.box(bounds=((-0.4, hip - 0.05, 0.6), (-r_thigh + 0.01, hip + 0.05, 0.8)))])
+    chk = CollisionChecker.from_meshes(model, {"blocks": blocks})
+    planes = [p for p in chk.separating_planes(standing, tolerance=0.0) if p.object_name == "blocks"]
+    assert sorted(p.segment for p in planes) == ["l_thigh", "r_thigh"]
+    by_seg = {p.segment: p for p in planes}
+    assert np.allclose(by_seg["r_thigh"].normal, (-1, 0, 0), atol=1e-6)
+    assert np.allclose(by_seg["l_thigh"].normal, (1, 0, 0), atol=1e-6)
+    for seg, depth in (("r_thigh", 0.02), ("l_thigh", 0.01)):
+        p0, p1 = chk.capsule_end_points(seg, standing)
+        assert -by_seg[seg].margins(p0, p1, chk.capsule_radius(seg)).min() == pytest.approx(depth, abs=1e-5)
+    # a single object made of two components both near one capsule gives two planes for that pair
+    both = trimesh.util.concatenate([
+        trimesh.creation.box(bounds=((r_thigh - 0.02, -hip - 0.05, 0.6), (0.4, -hip + 0.05, 0.8))),
+        trimesh.creation.box(bounds=((-0.4, -hip - 0.05, 0.6), (-r_thigh + 0.01, -hip + 0.05, 0.8)))])
+    chk2 = CollisionChecker.from_meshes(model, {"vise": both})
+    r_planes = [p for p in chk2.separating_planes(standing, tolerance=0.0) if p.segment == "r_thigh"]
+    assert sorted(round(float(p.normal[0])) for p in r_planes) == [-1, 1]
 
 
 def test_accepts_result_style_frames_and_serialises(model, standing):

@@ -29,7 +29,9 @@ stored as
   triangles. This approximates the true depth (exact when the crossed face's plane bounds the
   solid around the capsule, e.g. a capsule crossing one flat face).
 
-An object's distance to a capsule is the minimum over its components.
+An object's distance to a capsule is the minimum over its components. For speed, a non-convex
+component farther than ``exact_within`` (default 0.25 m) reports the distance to its convex hull,
+a lower bound (the hull contains the component).
 
 Sign and direction conventions
 ------------------------------
@@ -531,7 +533,9 @@ class CollisionChecker:
             out.extend(self._capsule_rows(k, c, Tc))
         return out
 
-    def _capsule_rows(self, k: int, c: Capsule, Tc: np.ndarray) -> list[Penetration]:
+    def _capsule_rows(self, k: int, c: Capsule, Tc: np.ndarray, *,
+                      within: float | None = None) -> list[Penetration]:
+        """Per object the nearest component (``within`` None), or every component nearer than ``within``."""
         shape = self._shapes[k]
         tf = coal.Transform3s(Tc[:3, :3].copy(), Tc[:3, 3].copy())
         r = c.radius + self.margin
@@ -548,6 +552,14 @@ class CollisionChecker:
             else:  # components in order of their bounding-box gap, a lower bound on their distance
                 bound = np.linalg.norm(np.maximum(np.maximum(lo - cap_hi, cap_lo - hi), 0.0), axis=1)
                 order = np.argsort(bound).tolist()
+            if within is not None:
+                for i in order:
+                    if bound is not None and bound[i] > within:
+                        break
+                    d, hit = self._piece_distance(shape, tf, p0, p1, r, pieces[i])
+                    if d < within:
+                        rows.append(Penetration(c.segment, name, -d, *self._witness(d, hit)))
+                continue
             best_d, best = math.inf, None
             for i in order:
                 if bound is not None and bound[i] > best_d:
@@ -555,8 +567,7 @@ class CollisionChecker:
                 d, hit = self._piece_distance(shape, tf, p0, p1, r, pieces[i])
                 if best is None or d < best_d:
                     best_d, best = d, hit
-            pb, pe, n = self._witness(best_d, best)
-            rows.append(Penetration(c.segment, name, -best_d, pb, pe, n))
+            rows.append(Penetration(c.segment, name, -best_d, *self._witness(best_d, best)))
         return rows
 
     @staticmethod
@@ -658,28 +669,38 @@ class CollisionChecker:
                           clearance: float = 0.0, tolerance: float = 0.05) -> list[SeparatingPlane]:
         """Linearised non-penetration constraints for the penetrating and near pairs.
 
-        For each non-allowed pair closer than ``tolerance`` (signed distance < tolerance, which
-        includes every penetration), the half-space through the environment witness point with
-        the pair's normal, shifted out by ``clearance``: ``offset = normal . point_env + clearance``.
-        The capsule is required to satisfy ``normal . p_end >= offset + radius`` at both end points
-        (``radius`` the capsule radius plus the checker's margin).
+        For each non-allowed (capsule, object component) pair closer than ``tolerance`` (signed
+        distance < tolerance, which includes every penetration), the half-space through the
+        environment witness point with the pair's normal, shifted out by ``clearance``:
+        ``offset = normal . point_env + clearance``. The capsule is required to satisfy
+        ``normal . p_end >= offset + radius`` at both end points (``radius`` the capsule radius
+        plus the checker's margin, see :meth:`capsule_radius`). An object made of several
+        components (a table's top and legs) can give one plane per near component, so a
+        (segment, object) pair may appear more than once.
 
         Args:
             segment_frames: segment name -> 4x4 world pose.
             allowed: (segment, object_name) pairs that are designated contacts (skipped).
             clearance: required gap [m] between capsule and object.
-            tolerance: activation distance [m]: pairs farther apart get no plane.
+            tolerance: activation distance [m]: components farther away give no plane.
 
         Returns:
-            One :class:`SeparatingPlane` per active pair.
+            The :class:`SeparatingPlane` of every active pair, segments in model order.
         """
         if not math.isfinite(clearance):
             raise CollisionInputError(f"clearance={clearance!r} must be a finite distance [m]")
+        if not math.isfinite(tolerance):
+            raise CollisionInputError(f"tolerance={tolerance!r} must be a finite distance [m]")
         ok = self._allowed(allowed)
-        return [SeparatingPlane(p.segment, p.object_name, p.normal.copy(),
-                                float(p.normal @ p.point_env) + clearance)
-                for p in self.distances(segment_frames)
-                if (p.segment, p.object_name) not in ok and p.distance < tolerance]
+        frames = self._frames(segment_frames)
+        out = []
+        for k, c in enumerate(self.capsules):
+            Tc = frames[k] @ self._T_capsule_to_segment[k]
+            for p in self._capsule_rows(k, c, Tc, within=tolerance):
+                if (p.segment, p.object_name) not in ok:
+                    out.append(SeparatingPlane(p.segment, p.object_name, p.normal.copy(),
+                                               float(p.normal @ p.point_env) + clearance))
+        return out
 
     def capsule_radius(self, segment: str) -> float:
         """Radius [m] the checker uses for ``segment`` (capsule radius + margin)."""
