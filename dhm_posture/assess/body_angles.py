@@ -74,7 +74,7 @@ class BodyAngles:
         neck_flexion_deg, neck_lateral_deg, neck_rotation_deg: neck DOFs (relative to the thorax).
         knee_flexion_deg: per side.
         feet_supported: number of feet on the floor or a support (0-2).
-        seated: the pelvis or thighs take support (or the pelvis is the root).
+        seated: the pelvis or thighs take support (a seat contact).
         weight_even: both feet carry at least ``min_foot_share`` of the floor load (True when the
             result has no support forces to tell).
     """
@@ -128,7 +128,7 @@ def body_angles(result: PostureResult) -> BodyAngles:
         lat = out * float(v[1])
         elev = math.degrees(math.acos(float(np.clip(-v[2], -1.0, 1.0))))
         abd = math.degrees(math.asin(float(np.clip(lat, -1.0, 1.0))))
-        extended = bool(v[0] < 0 and abs(v[0]) > max(lat, 0.0))
+        extended = bool(v[0] < -1e-6 and abs(v[0]) > max(lat, 0.0))
         wl = out * float((Rth.T @ (W - oth))[1])      # wrist lateral of the mid-sagittal plane
         sl = out * float((Rth.T @ (S - oth))[1])      # shoulder lateral of it
         arms[side] = ArmAngles(
@@ -143,7 +143,7 @@ def body_angles(result: PostureResult) -> BodyAngles:
             supported=bool({f"{side}_palm", f"{side}_grip"} & sites))
     root = result.root or "pelvis"
     feet = {s for s in ("r", "l") if root == f"{s}_foot" or f"{s}_sole" in sites}
-    seated = root == "pelvis" or bool(set(_SEATED_SITES) & sites)
+    seated = bool(set(_SEATED_SITES) & sites)
     even = True
     if len(feet) == 2 and len(result.ground_reaction_force) == 3 and result.ground_reaction_force[2] > 0:
         total = float(result.ground_reaction_force[2])
