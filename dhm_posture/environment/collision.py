@@ -30,7 +30,7 @@ stored as
   solid around the capsule, e.g. a capsule crossing one flat face).
 
 An object's distance to a capsule is the minimum over its components. For speed, a non-convex
-component farther than ``exact_within`` (default 0.25 m) reports the distance to its convex hull,
+component farther than ``exact_within`` (default 0.1 m) reports the distance to its convex hull,
 a lower bound (the hull contains the component).
 
 Sign and direction conventions
@@ -406,7 +406,7 @@ class CollisionChecker:
     """
 
     def __init__(self, model: HumanModel, environment: Environment | _HasObjects, *, margin: float = 0.0,
-                 exact_within: float = 0.25) -> None:
+                 exact_within: float = 0.1) -> None:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise CollisionInputError(f"margin={margin!r} must be a finite distance >= 0 [m]")
         if not (exact_within >= 0.0):
@@ -445,7 +445,7 @@ class CollisionChecker:
 
     @classmethod
     def from_meshes(cls, model: HumanModel, meshes: Mapping[str, trimesh.Trimesh], *,
-                    margin: float = 0.0, exact_within: float = 0.25) -> CollisionChecker:
+                    margin: float = 0.0, exact_within: float = 0.1) -> CollisionChecker:
         """Checker for a plain mapping of object name to world mesh [m] (arguments as in the constructor)."""
         env = _MeshEnvironment(tuple(_MeshObject(str(n), m) for n, m in meshes.items()))
         return cls(model, env, margin=margin, exact_within=exact_within)
@@ -575,9 +575,9 @@ class CollisionChecker:
         """(point_body, point_env, normal into free space) from a coal result or a computed triple."""
         if isinstance(hit, tuple):
             return hit
-        pb = np.array(hit.getNearestPoint1(), dtype=float)
-        pe = np.array(hit.getNearestPoint2(), dtype=float)
-        n = -np.array(hit.normal, dtype=float)  # coal: from object 1 (capsule) to object 2
+        pb = hit.getNearestPoint1()  # fresh float64 arrays from the Eigen vectors
+        pe = hit.getNearestPoint2()
+        n = -hit.normal  # coal: from object 1 (capsule) to object 2
         nn = math.sqrt(float(n @ n))
         if not math.isfinite(nn) or nn < 1e-12:  # touching: no normal from GJK
             n = pb - pe if d > 0 else pe - pb
