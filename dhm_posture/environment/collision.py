@@ -396,9 +396,17 @@ class CollisionChecker:
         margin: safety margin [m] added to every capsule radius (distances are then measured from
             the inflated capsules).
         exact_within: distances to a *non-convex* component are exact up to this value [m];
-            beyond it the distance to the component's convex hull is reported (a lower bound,
-            about 50x cheaper than the BVH query). Distances to convex components are always
-            exact. ``math.inf``: exact everywhere.
+            beyond it the distance to the component's convex hull is reported (a lower bound;
+            a GJK query of a few microseconds instead of a BVH query of some hundred for a
+            few thousand triangles). Distances to convex components are always exact.
+            ``math.inf``: exact everywhere.
+
+    Attributes:
+        model: the manikin.
+        capsules: the body capsules (:func:`body_capsules`), model segment order.
+        object_names: environment object names, environment order.
+        margin: radius inflation [m].
+        exact_within: see above [m].
 
     Raises:
         CollisionInputError: a negative or non-finite margin, duplicate object names, an empty or
