@@ -185,7 +185,11 @@ class _GroupStats:
     normal: np.ndarray  # (ng, 3) unit area-weighted mean normal
     centroid: np.ndarray  # (ng, 3) area centroid
     max_dist: np.ndarray  # (ng,) largest vertex distance to the plane
-    min_cos: np.ndarray  # (ng,) smallest cosine between a face normal and the mean normal
+    rms_dist: np.ndarray  # (ng,) area-weighted RMS vertex distance to the plane
+
+    def planar(self, s: ExtractionSettings) -> np.ndarray:
+        """Which groups are planes: RMS distance <= tol / 2 and every vertex within 2 tol."""
+        return (self.rms_dist <= 0.5 * s.distance_tol) & (self.max_dist <= 2.0 * s.distance_tol)
 
 
 def _group_stats(m: _Mesh, labels: np.ndarray, ng: int) -> _GroupStats:
@@ -200,14 +204,13 @@ def _group_stats(m: _Mesh, labels: np.ndarray, ng: int) -> _GroupStats:
     centroid = csum / np.where(area > 0, area, 1.0)[:, None]
     nrm, cen = normal[lab], centroid[lab]
     tri = m.V[m.F[sel]]  # (k, 3, 3)
-    d = np.abs(np.einsum("kij,kj->ki", tri - cen[:, None, :], nrm)).max(axis=1)
-    cosv = np.einsum("ij,ij->i", N, nrm)
+    dv = np.abs(np.einsum("kij,kj->ki", tri - cen[:, None, :], nrm))
+    d = dv.max(axis=1)
     idx = np.arange(ng)
     max_dist = np.asarray(ndimage.maximum(d, lab, idx), dtype=float).reshape(ng) if len(lab) else np.zeros(ng)
-    min_cos = np.asarray(ndimage.minimum(cosv, lab, idx), dtype=float).reshape(ng) if len(lab) else np.ones(ng)
-    empty = area <= 0
-    max_dist[empty], min_cos[empty] = 0.0, 1.0
-    return _GroupStats(area, normal, centroid, max_dist, min_cos)
+    ms = np.bincount(lab, A * (dv * dv).mean(axis=1), ng) / np.where(area > 0, area, 1.0)
+    max_dist[area <= 0] = 0.0
+    return _GroupStats(area, normal, centroid, max_dist, np.sqrt(ms))
 
 
 def _object_features(obj: EnvironmentObject, s: ExtractionSettings
@@ -221,7 +224,7 @@ def _object_features(obj: EnvironmentObject, s: ExtractionSettings
     smooth = _components(nf, m.adj[m.ang < math.radians(s.smooth_angle_deg)])
     nc = int(smooth.max()) + 1
     st = _group_stats(m, smooth, nc)
-    flat = (st.max_dist <= s.distance_tol) & (st.min_cos > math.cos(math.radians(s.smooth_angle_deg)))
+    flat = st.planar(s)
 
     # plane-group label per face: smooth planar regions first
     group = np.full(nf, -1, dtype=np.int64)
@@ -254,7 +257,7 @@ def _object_features(obj: EnvironmentObject, s: ExtractionSettings
         lab = np.full(nf, -1, dtype=np.int64)
         lab[leftover] = inv
         fst = _group_stats(m, lab, len(uniq))
-        ok = fst.max_dist <= s.distance_tol
+        ok = fst.planar(s)
         newid = np.full(len(uniq), -1, dtype=np.int64)
         newid[ok] = ng + np.arange(int(ok.sum()))
         group = np.where(leftover, newid[np.maximum(lab, 0)], group)
@@ -297,7 +300,7 @@ def _merge_adjacent(m: _Mesh, group: np.ndarray, ng: int, s: ExtractionSettings)
     nm = int(merged.max()) + 1
     cand = np.where(group >= 0, merged[np.maximum(group, 0)], -1)
     mst = _group_stats(m, cand, nm)
-    bad = mst.max_dist > s.distance_tol
+    bad = ~mst.planar(s)
     if bad.any():  # keep the constituents of a union that is no longer planar
         keep_old = (group >= 0) & bad[np.maximum(cand, 0)]
         cand = np.where(keep_old, nm + group, cand)
@@ -474,7 +477,8 @@ def _plane_features(m: _Mesh, faces: np.ndarray, n: np.ndarray, c: np.ndarray, s
         return []
     d = m.V[bnd] - c  # (k, 2, 3)
     seg = np.stack([d @ x, d @ y], axis=-1)  # (k, 2, 2)
-    pieces = shapely.get_parts(shapely.polygonize(shapely.linestrings(seg)))
+    # node the linework first: noise can make projected boundary edges cross
+    pieces = shapely.get_parts(shapely.polygonize(shapely.get_parts(shapely.union_all(shapely.linestrings(seg)))))
     if len(pieces) == 0:
         return []
     # keep the arrangement faces that lie on the group's triangles

@@ -1,0 +1,337 @@
+"""Support-feature extraction against analytic geometry, and the ``dhm-posture features`` command."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+import shapely
+import trimesh
+
+from dhm_posture.cli import main
+from dhm_posture.environment.extraction import extract_features
+from dhm_posture.environment.features import FeatureSet
+from dhm_posture.environment.meshes import Environment, MeshError
+
+# ---------------------------------------------------------------------------------- generators
+
+
+def extrude(poly: shapely.Polygon, height: float) -> trimesh.Trimesh:
+    """Closed prism of a shapely polygon (holes kept) from z=0 to z=height."""
+    poly = shapely.orient_polygons(poly)
+    tris = np.array([np.asarray(t.exterior.coords)[:3] for t in shapely.constrained_delaunay_triangles(poly).geoms])
+    e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    cw = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+    tris[cw] = tris[cw][:, ::-1]
+    out = []
+    for t in tris:
+        out.append([[*t[0], height], [*t[1], height], [*t[2], height]])
+        out.append([[*t[0], 0.0], [*t[2], 0.0], [*t[1], 0.0]])
+    for ring in (poly.exterior, *poly.interiors):
+        c = np.asarray(ring.coords)
+        for p, q in itertools.pairwise(c):
+            out.append([[*p, 0.0], [*q, 0.0], [*q, height]])
+            out.append([[*p, 0.0], [*q, height], [*p, height]])
+    return trimesh.Trimesh(**trimesh.triangles.to_kwargs(np.array(out)), process=True)
+
+
+def grid_cylinder(radius: float, length: float, sections: int = 48) -> trimesh.Trimesh:
+    """Closed cylinder along +Z (0..length), side as a grid of near-equilateral triangles."""
+    nr = max(1, round(length / (2 * np.pi * radius / sections)))
+    th = np.linspace(0, 2 * np.pi, sections, endpoint=False)
+    V = [[radius * np.cos(t), radius * np.sin(t), z] for z in np.linspace(0, length, nr + 1) for t in th]
+    F = []
+    for i in range(nr):
+        for j in range(sections):
+            a, b = i * sections + j, i * sections + (j + 1) % sections
+            F += [[a, b, b + sections], [a, b + sections, a + sections]]
+    V += [[0, 0, 0], [0, 0, length]]
+    c0, c1, top = len(V) - 2, len(V) - 1, nr * sections
+    for j in range(sections):
+        F += [[c0, (j + 1) % sections, j], [c1, top + j, top + (j + 1) % sections]]
+    return trimesh.Trimesh(np.array(V, dtype=float), np.array(F), process=True)
+
+
+def grid_plate(size: tuple[float, float], hole: tuple[float, float, float, float], thickness: float,
+               step: float = 0.01) -> trimesh.Trimesh:
+    """Closed plate (0..w, 0..h, 0..thickness) with a rectangular hole, meshed as a regular grid."""
+    nx, ny, nz = round(size[0] / step), round(size[1] / step), max(1, round(thickness / step))
+    xs, ys = np.arange(nx) * step + step / 2, np.arange(ny) * step + step / 2
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    mask = ~((X > hole[0]) & (X < hole[2]) & (Y > hole[1]) & (Y < hole[3]))
+    tris = []
+
+    def quad(p0, p1, p2, p3):  # counter-clockwise seen from outside
+        tris.extend([[p0, p1, p2], [p0, p2, p3]])
+
+    for i, j in zip(*np.nonzero(mask), strict=True):
+        x0, y0, x1, y1 = i * step, j * step, (i + 1) * step, (j + 1) * step
+        quad((x0, y0, thickness), (x1, y0, thickness), (x1, y1, thickness), (x0, y1, thickness))
+        quad((x0, y0, 0), (x0, y1, 0), (x1, y1, 0), (x1, y0, 0))
+        for di, dj, a, b in ((1, 0, (x1, y0), (x1, y1)), (-1, 0, (x0, y1), (x0, y0)),
+                             (0, 1, (x1, y1), (x0, y1)), (0, -1, (x0, y0), (x1, y0))):
+            ii, jj = i + di, j + dj
+            if 0 <= ii < nx and 0 <= jj < ny and mask[ii, jj]:
+                continue
+            for k in range(nz):
+                z0, z1 = k * thickness / nz, (k + 1) * thickness / nz
+                quad((*a, z0), (*b, z0), (*b, z1), (*a, z1))
+    return trimesh.Trimesh(**trimesh.triangles.to_kwargs(np.array(tris, dtype=float)), process=True)
+
+
+def noisy(mesh: trimesh.Trimesh, sigma: float, seed: int = 0) -> trimesh.Trimesh:
+    rng = np.random.default_rng(seed)
+    return trimesh.Trimesh(mesh.vertices + rng.normal(0.0, sigma, mesh.vertices.shape), mesh.faces, process=False)
+
+
+def table(top=(1.2, 0.8, 0.04), height=0.75, leg=0.05) -> trimesh.Trimesh:
+    parts = [trimesh.creation.box(top, transform=trimesh.transformations.translation_matrix(
+        [0, 0, height - top[2] / 2]))]
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            parts.append(trimesh.creation.box((leg, leg, height - top[2]), transform=trimesh.transformations
+                         .translation_matrix([sx * (top[0] / 2 - leg), sy * (top[1] / 2 - leg),
+                                              (height - top[2]) / 2])))
+    return trimesh.util.concatenate(parts)
+
+
+def angle_deg(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.degrees(np.arccos(np.clip(abs(a @ b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))))
+
+
+def rail_pose(seed: int = 3) -> np.ndarray:
+    """A rotation + translation that puts +Z along an arbitrary direction."""
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=3)
+    T = trimesh.geometry.align_vectors([0, 0, 1], d / np.linalg.norm(d))
+    T[:3, 3] = [0.4, -0.3, 1.1]
+    return T
+
+
+def check_ends(cyl, p1, p2, tol):
+    ends = sorted([cyl.p1, cyl.p2], key=lambda p: np.linalg.norm(p - p1))
+    assert np.linalg.norm(ends[0] - p1) < tol and np.linalg.norm(ends[1] - p2) < tol, (ends, p1, p2)
+
+
+# ---------------------------------------------------------------------------------- planes
+
+
+def test_box_planes_normals_areas_orientation():
+    ext = np.array([1.2, 0.8, 0.1])
+    fs = extract_features(trimesh.creation.box(ext))
+    assert len(fs.planes) == 6 and len(fs.cylinders) == 0
+    expected = {0: ext[1] * ext[2], 1: ext[0] * ext[2], 2: ext[0] * ext[1]}
+    for f in fs.planes:
+        k = int(np.argmax(np.abs(f.normal)))
+        assert abs(f.normal[k]) == pytest.approx(1.0, abs=1e-12)
+        assert f.area == pytest.approx(expected[k], rel=1e-9)
+        # outward: the face centre lies on the side of the normal, at half the extent
+        assert f.origin[k] * np.sign(f.normal[k]) == pytest.approx(ext[k] / 2, abs=1e-12)
+        assert shapely.LinearRing(f.outline).is_ccw  # counter-clockwise seen from the normal
+        np.testing.assert_allclose(np.linalg.norm(f.outline - 0, axis=1).max(),
+                                   np.linalg.norm(np.delete(ext, k)) / 2, rtol=1e-9)
+        assert abs(f.x_axis @ f.normal) < 1e-12
+    assert [f.name for f in fs.planes] == [f"mesh/plane{i}" for i in range(6)]
+    assert [round(f.area, 6) for f in fs.planes] == sorted((round(f.area, 6) for f in fs.planes), reverse=True)
+
+
+def test_table_top_and_plane_frame_convention():
+    fs = extract_features(Environment.from_meshes({"table": table()}))
+    ups = [f for f in fs.planes if f.normal[2] > 0.999 and abs(f.origin[2] - 0.75) < 1e-9]
+    assert len(ups) == 1
+    top = ups[0]
+    assert top.area == pytest.approx(1.2 * 0.8, rel=1e-9) and top.name.startswith("table/plane")
+    np.testing.assert_allclose(top.origin, [0, 0, 0.75], atol=1e-12)
+    np.testing.assert_allclose(top.x_axis, [1, 0, 0], atol=1e-12)  # horizontal face: world X
+    # vertical face: x horizontal (Z x n), y straight up
+    front = next(f for f in fs.planes if f.normal[0] > 0.999 and abs(f.origin[2] - 0.73) < 1e-9)
+    assert front.area == pytest.approx(0.8 * 0.04, rel=1e-9)
+    np.testing.assert_allclose(front.x_axis, [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(front.y_axis, [0, 0, 1], atol=1e-12)
+    # the legs' faces (0.05 x 0.71 m = 0.0355 m^2) are planes too; their 0.0025 m^2 ends are not
+    assert sum(1 for f in fs.planes if f.area == pytest.approx(0.05 * 0.71, rel=1e-9)) == 16
+    assert min(f.area for f in fs.planes) >= 0.005
+
+
+def test_plate_with_hole_keeps_hole():
+    outer = [(0, 0), (1.0, 0), (1.0, 0.6), (0, 0.6)]
+    hole = [(0.3, 0.2), (0.55, 0.2), (0.55, 0.45), (0.3, 0.45)]
+    plate = extrude(shapely.Polygon(outer, [hole]), 0.02)
+    fs = extract_features(plate)
+    top = next(f for f in fs.planes if f.normal[2] > 0.999)
+    assert len(top.holes) == 1
+    assert top.area == pytest.approx(0.6 - 0.25 * 0.25, rel=0.01)
+    assert shapely.Polygon(top.holes[0]).area == pytest.approx(0.0625, rel=0.01)
+    assert not shapely.LinearRing(top.holes[0]).is_ccw  # holes clockwise
+    # the hole's centre is outside the face, a point of the frame inside it
+    assert top.distance_to([0.425, 0.325, 0.02]) == pytest.approx(0.125, abs=1e-9)
+    assert top.distance_to([0.1, 0.1, 0.02]) == pytest.approx(0.0, abs=1e-12)
+    hole_world = top.to_world(top.holes[0])
+    np.testing.assert_allclose(np.sort(hole_world[:, 0]), [0.3, 0.3, 0.55, 0.55], atol=1e-9)
+
+
+def test_tilted_plate_normal_and_frame():
+    plate = trimesh.creation.box((0.8, 0.5, 0.02))
+    R = trimesh.transformations.rotation_matrix(np.radians(30), [1, 1, 0])
+    plate.apply_transform(R)
+    fs = extract_features(plate)
+    n_true = R[:3, :3] @ [0, 0, 1]
+    top = next(f for f in fs.planes if f.normal @ n_true > 0.99)
+    assert angle_deg(top.normal, n_true) < 0.5
+    assert top.area == pytest.approx(0.4, rel=1e-9)
+    assert abs(top.x_axis[2]) < 1e-12  # horizontal
+    assert top.y_axis[2] == pytest.approx(np.sin(np.radians(30)), abs=1e-9)  # up the slope
+
+
+def test_noisy_subdivided_box_still_gives_planes():
+    ext = np.array([1.0, 0.6, 0.4])
+    m = trimesh.creation.box(ext)
+    for _ in range(5):
+        m = m.subdivide()
+    fs = extract_features(noisy(m, 0.0005))
+    assert len(fs.planes) == 6 and len(fs.cylinders) == 0
+    for f in fs.planes:
+        k = int(np.argmax(np.abs(f.normal)))
+        assert angle_deg(f.normal, np.eye(3)[k]) < 0.5
+        assert f.area == pytest.approx(np.prod(np.delete(ext, k)), rel=0.01)
+        assert abs(f.origin[k]) == pytest.approx(ext[k] / 2, abs=0.001)
+
+
+def test_noisy_plate_with_hole():
+    m = grid_plate((0.8, 0.5), (0.2, 0.1, 0.4, 0.3), 0.03)
+    assert m.is_watertight and m.volume == pytest.approx((0.4 - 0.04) * 0.03, rel=1e-9)
+    fs = extract_features(noisy(m, 0.0005, seed=1))
+    top = next(f for f in fs.planes if f.normal[2] > 0.99 and f.origin[2] > 0.02)
+    assert angle_deg(top.normal, [0, 0, 1]) < 0.5
+    assert len(top.holes) == 1
+    assert top.area == pytest.approx(0.4 - 0.04, rel=0.01)
+    assert shapely.Polygon(top.holes[0]).area == pytest.approx(0.04, rel=0.02)
+
+
+def test_min_plane_area_drops_small_faces():
+    fs = extract_features(trimesh.creation.box((0.5, 0.5, 0.05)), min_plane_area=0.05)
+    assert len(fs.planes) == 2 and all(f.area == pytest.approx(0.25) for f in fs.planes)
+
+
+# ---------------------------------------------------------------------------------- cylinders
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.0005])
+def test_rail_at_arbitrary_orientation(sigma):
+    r, length = 0.025, 0.9
+    T = rail_pose()
+    rail = grid_cylinder(r, length)
+    rail.apply_transform(T)
+    fs = extract_features(noisy(rail, sigma) if sigma else rail)
+    assert len(fs.cylinders) == 1
+    assert fs.planes == ()  # facets are not planes, the caps (0.002 m^2) are too small
+    c = fs.cylinders[0]
+    axis = T[:3, :3] @ [0, 0, 1]
+    assert c.radius == pytest.approx(r, rel=0.02)
+    assert angle_deg(c.axis, axis) < 1.0
+    check_ends(c, T[:3, 3], T[:3, 3] + length * axis, tol=0.001 if sigma == 0 else 0.004)
+    assert c.length == pytest.approx(length, abs=0.008)
+    assert c.rms_error <= 1e-9 if sigma == 0 else c.rms_error == pytest.approx(sigma, rel=0.3)
+    if sigma == 0:  # vertices lie on the true surface: exact radius and axis
+        assert c.radius == pytest.approx(r, rel=1e-9) and angle_deg(c.axis, axis) < 1e-6
+
+
+def test_trimesh_cylinder_with_fan_caps_and_large_caps_are_planes():
+    m = trimesh.creation.cylinder(radius=0.1, height=0.5, sections=64)
+    fs = extract_features(m)
+    assert len(fs.cylinders) == 1 and fs.cylinders[0].radius == pytest.approx(0.1, rel=1e-9)
+    assert len(fs.planes) == 2  # caps: the 64-gon of radius 0.1 m
+    th = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    gon = shapely.Polygon(np.column_stack([0.1 * np.cos(th), 0.1 * np.sin(th)]))
+    for f in fs.planes:
+        assert abs(f.normal[2]) == pytest.approx(1.0)
+        np.testing.assert_allclose(f.origin[:2], 0.0, atol=1e-9)
+        # the outline is simplified within distance_tol / 2 = 1 mm of the exact 64-gon
+        uv = f.to_world(f.outline)[:, :2]
+        assert shapely.hausdorff_distance(shapely.Polygon(uv), gon) <= 0.001
+        assert f.area == pytest.approx(gon.area, rel=0.01)
+
+
+def test_tube_outer_surface_only():
+    m = trimesh.creation.annulus(r_min=0.02, r_max=0.03, height=0.6, sections=48)
+    fs = extract_features(m)
+    assert len(fs.cylinders) == 1
+    assert fs.cylinders[0].radius == pytest.approx(0.03, rel=1e-9)
+    assert fs.cylinders[0].length == pytest.approx(0.6, rel=1e-9)
+    assert fs.planes == ()  # no strips of the (concave) inner wall
+
+
+def test_wide_cylinder_not_reported_nor_its_facets():
+    m = grid_cylinder(0.25, 0.5, sections=96)  # a drum: radius over cylinder_max_radius
+    fs = extract_features(m)
+    assert fs.cylinders == ()
+    assert len(fs.planes) == 2 and all(abs(f.normal[2]) > 0.999 for f in fs.planes)  # the round ends
+    fs2 = extract_features(m, cylinder_max_radius=0.3)
+    assert len(fs2.cylinders) == 1 and fs2.cylinders[0].radius == pytest.approx(0.25, rel=1e-9)
+
+
+def test_environment_names_order_and_determinism():
+    rail = grid_cylinder(0.02, 1.0)
+    rail2 = grid_cylinder(0.03, 0.5)
+    rail2.apply_translation([0.5, 0, 0])
+    both = trimesh.util.concatenate([rail2, rail])
+    env = Environment.from_meshes({"bench": table(), "rails": both})
+    fs = extract_features(env)
+    assert [c.name for c in fs.cylinders] == ["rails/cylinder0", "rails/cylinder1"]
+    assert fs.cylinders[0].length == pytest.approx(1.0) and fs.cylinders[1].length == pytest.approx(0.5)
+    assert all(p.name.startswith("bench/") for p in fs.planes)
+    d = fs.to_dict()
+    assert json.loads(json.dumps(d)) == d
+    assert extract_features(env).to_dict() == d
+    assert isinstance(fs, FeatureSet) and len(fs) == len(fs.planes) + 2
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [({"angle_tol_deg": -1.0}, "angle_tol_deg"),
+                                                 ({"distance_tol": 0.0}, "distance_tol"),
+                                                 ({"min_plane_area": float("nan")}, "min_plane_area")])
+def test_bad_settings_raise(kwargs, field):
+    with pytest.raises(MeshError, match=field):
+        extract_features(trimesh.creation.box((1, 1, 1)), **kwargs)
+    with pytest.raises(MeshError, match="Environment or a trimesh"):
+        extract_features("box.stl")  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------------------- command
+
+
+def test_cli_table_and_json(tmp_path, capsys):
+    path = tmp_path / "bench.stl"
+    m = table()
+    m.apply_scale(1000.0)  # a CAD export in mm
+    m.export(path)
+    assert main(["features", str(path), "--units", "mm"]) == 0
+    out = capsys.readouterr().out
+    assert "bench/plane0" in out and "(+0.000, +0.000, +1.000)" in out and "0.9600" in out
+    assert main(["features", str(path), "--units", "mm", "--json", "--near", "0", "0", "0.8",
+                 "--max-distance", "0.06"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert [p["normal"] for p in d["planes"]] == [[0.0, 0.0, 1.0]]  # only the top is within 6 cm
+    assert d["planes"][0]["area_m2"] == pytest.approx(0.96)
+
+
+def test_cli_y_up_and_cylinder(tmp_path, capsys):
+    rail = grid_cylinder(0.02, 0.8)
+    rail.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))  # along file +Y
+    path = tmp_path / "rail.ply"
+    rail.export(path)
+    assert main(["features", str(path), "--up", "Y", "--json"]) == 0
+    c = json.loads(capsys.readouterr().out)["cylinders"][0]
+    np.testing.assert_allclose(np.subtract(c["p2"], c["p1"]), [0, 0, 0.8], atol=1e-6)  # world +Z
+    assert c["radius_m"] == pytest.approx(0.02, rel=1e-6)
+
+
+def test_cli_errors(tmp_path, capsys):
+    path = tmp_path / "b.stl"
+    trimesh.creation.box((1, 1, 1)).export(path)
+    assert main(["features", str(path), "--near", "0", "0", "0"]) == 2
+    assert "--max-distance" in capsys.readouterr().err
+    assert main(["features", str(tmp_path / "missing.obj")]) == 2
+    assert "file not found" in capsys.readouterr().err
