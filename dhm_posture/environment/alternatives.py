@@ -198,8 +198,13 @@ class _Solver:
                     keep[(pl.segment, pl.object_name, k)] = KeepOut(pl.segment, pt, pl.normal, pl.offset + rad)
             kos = list(keep.values())[-KEEP_OUT_SLOTS:]
             q = np.array([r.joint_angles[n] for n in m.dof_names])
-            r = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options,
-                                       initial=q, keep_out=kos)
+            rk = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options,
+                                        initial=q, keep_out=kos)
+            if not rk.feasible:
+                # the linearised separation made the task infeasible: keep the colliding posture
+                # (reported as a collision below) rather than a posture that misses the task
+                break
+            r = rk
         depth = self.checker.max_depth(r.segment_frames, allowed=allowed) if r.segment_frames else float("nan")
         if r.feasible and depth > tol:
             worst = self.checker.penetrations(r.segment_frames, allowed=allowed, tolerance=tol)[0]

@@ -247,12 +247,15 @@ def feasible_features(features: FeatureSet, cm: CounterMoment, eps0: float) -> l
             if np.linalg.norm(h) < 1e-9:
                 continue
             h = h / np.linalg.norm(h)
-            # contact point: the axis point nearest to the pivot, on the surface along +-h
-            t = float(np.clip((cm.pivot - c.p1) @ c.axis, 0, c.length))
-            centre = c.p1 + t * c.axis
+            # a point of the surface along +-h, anywhere on the axis segment, must be valid (eq. 11)
+            done = False
             for sgn in (1.0, -1.0):
-                if _valid(centre + sgn * c.radius * h, sgn * h, cm):
-                    out.append(FeasibleFeature(c, sgn * h))
+                for centre in (c.p1, c.p2, 0.5 * (c.p1 + c.p2)):
+                    if _valid(centre + sgn * c.radius * h, sgn * h, cm):
+                        out.append(FeasibleFeature(c, sgn * h))
+                        done = True
+                        break
+                if done:
                     break
     return out
 
@@ -383,7 +386,8 @@ def support_candidates(model: HumanModel, result: PostureResult, reachable: list
     reach = limb_reach(model, site)
     j = frames[reach.driving_segment][:3, 3]
     foot = site.endswith(("_sole", "_heel", "_toe"))
-    inset = 0.05 if foot else 0.02
+    # room for the contacting part: a sole-sized patch for feet; a palm needs little (armrests are narrow)
+    inset, min_side = (0.05, 0.04) if foot else (0.005, 0.02)
     mu = mu or {}
     out: list[Candidate] = []
     for ff in reachable:
@@ -398,7 +402,7 @@ def support_candidates(model: HumanModel, result: PostureResult, reachable: list
             seen: list[np.ndarray] = []
             for k, st in enumerate(sites):
                 reg = support_region(f, st, name=f"{f.name}#{k}", mu=m, half_size=options.region_half_size,
-                                     inset=inset)
+                                     inset=inset, min_side=min_side)
                 if reg is None:
                     continue
                 region, init = reg
