@@ -211,6 +211,17 @@ def test_noisy_plate_with_hole():
     assert shapely.Polygon(top.holes[0]).area == pytest.approx(0.04, rel=0.02)
 
 
+def test_filleted_prism_walls_split_from_fillets():
+    """Walls joined smoothly to corner fillets form one smooth region; its exact facets are the walls."""
+    poly = shapely.box(0, 0, 1.0, 0.6).buffer(0.02, quad_segs=8)  # 11.25 deg fillet facets
+    fs = extract_features(extrude(poly, 0.3))
+    assert fs.cylinders == ()  # a 90 deg fillet arc is not a rail
+    walls = sorted(round(f.area, 9) for f in fs.planes if abs(f.normal[2]) < 1e-9)
+    assert walls == [0.18, 0.18, 0.3, 0.3]  # 0.6 x 0.3 and 1.0 x 0.3; the 3.9 mm strips are dropped
+    caps = [f for f in fs.planes if abs(f.normal[2]) > 0.999]
+    assert len(caps) == 2 and all(f.area == pytest.approx(poly.area, rel=1e-3) for f in caps)
+
+
 def test_min_plane_area_drops_small_faces():
     fs = extract_features(trimesh.creation.box((0.5, 0.5, 0.05)), min_plane_area=0.05)
     assert len(fs.planes) == 2 and all(f.area == pytest.approx(0.25) for f in fs.planes)

@@ -6,10 +6,11 @@ Method, per environment object (all per-face work is vectorised with numpy / sci
    ``smooth_angle_deg`` (default 40 deg); connected components (scipy.sparse.csgraph) are the
    smooth regions. Sharp CAD edges (90 deg box edges, cylinder-to-cap edges) separate regions; a
    tessellated cylinder's side (facet angle 360 deg / sections) and a noisy flat face stay one region.
-2. **Planes.** A region is planar when every vertex lies within ``distance_tol`` of the plane
-   through its area centroid with the area-weighted mean normal (so vertex noise below the
-   tolerance still merges). Plane normal = that mean face normal, i.e. the mesh's outward
-   normal for a consistently wound (e.g. watertight) mesh; for other meshes the winding decides.
+2. **Planes.** A region is planar when its vertices lie close to the plane through its area
+   centroid with the area-weighted mean normal: area-weighted RMS distance <= ``distance_tol / 2``
+   and every vertex within ``2 * distance_tol`` (so vertex noise of ~``distance_tol / 4`` still
+   merges into one face). Plane normal = that mean face normal, i.e. the mesh's outward normal
+   for a consistently wound (e.g. watertight) mesh; for other meshes the face winding decides.
 3. **Cylinders.** A non-planar region is a cylindrical surface when its face normals lie on a
    great circle: the axis is the eigenvector of the smallest eigenvalue of ``sum(A_i n_i n_i^T)``,
    and the RMS of ``n_i . axis`` must be below ``sin(cylinder_normal_tol_deg)``. The radius and
@@ -26,7 +27,7 @@ Method, per environment object (all per-face work is vectorised with numpy / sci
    split into exact facets (dihedral angle below ``angle_tol_deg``), and the planar ones kept.
 5. **Merging.** Adjacent planar groups whose normals agree within ``angle_tol_deg`` and whose
    centroids lie within ``distance_tol`` of each other's plane are merged (if the union is still
-   planar).
+   planar by the test of step 2).
 6. **Bounding polygons.** The group's boundary edges (edges of one face of the group) are
    projected on the plane frame and polygonised with shapely; the arrangement faces that lie on
    the group's triangles form the face, holes kept. The outline is simplified with tolerance
