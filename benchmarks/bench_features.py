@@ -119,8 +119,8 @@ def main() -> None:
             _ = peer_mesh.facets_boundary
             t_peer.append(time.perf_counter() - t)
     # sanity: the features are the ones built
-    top = max(fs.planes, key=lambda f: f.area)
-    assert abs(top.area - float(built["top_area"])) < 1e-6 and top.normal[2] > 0.9999, top
+    top = max((f for f in fs.planes if f.normal[2] > 0.9999), key=lambda f: f.area)
+    assert abs(top.area / float(built["top_area"]) - 1) < 1e-6 and abs(top.origin[2] - 0.76) < 1e-6, top
     radii = np.sort([c.radius for c in fs.cylinders])
     assert len(radii) == len(rails) and np.allclose(radii, np.sort(rails), rtol=1e-6), (len(radii), len(rails))
 

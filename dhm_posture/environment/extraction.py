@@ -166,8 +166,36 @@ class _Mesh:
     N: np.ndarray  # (nf, 3) unit face normals (winding)
     A: np.ndarray  # (nf,) face areas
     C: np.ndarray  # (nf, 3) face centroids
+    T: np.ndarray  # (nf, 3, 3) triangle corner coordinates
     adj: np.ndarray  # (ne, 2) adjacent face pairs
     ang: np.ndarray  # (ne,) dihedral angles [rad]
+
+
+def _mesh_arrays(mesh: trimesh.Trimesh) -> _Mesh:
+    """Face normals, areas, centroids and edge adjacency, straight from the arrays.
+
+    Same definitions as trimesh's ``face_normals`` / ``face_adjacency`` (an edge shared by exactly
+    two faces makes them adjacent; non-manifold edges join nothing), without its cache checks.
+    """
+    V = np.asarray(mesh.vertices, dtype=float)
+    F = np.asarray(mesh.faces, dtype=np.int64)
+    tri = V[F]
+    cr = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    dbl = np.linalg.norm(cr, axis=1)
+    N = cr / np.where(dbl > 0, dbl, 1.0)[:, None]
+    C = tri.mean(axis=1)
+    e = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key = np.minimum(e[:, 0], e[:, 1]) * len(V) + np.maximum(e[:, 0], e[:, 1])
+    order = np.argsort(key)
+    ks = key[order]
+    new = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])
+    cnt = np.diff(np.r_[new, len(ks)])
+    two = new[cnt == 2]
+    face = order // 3
+    adj = np.column_stack([face[two], face[two + 1]])
+    adj = adj[adj[:, 0] != adj[:, 1]]
+    ang = np.arccos(np.clip(np.einsum("ij,ij->i", N[adj[:, 0]], N[adj[:, 1]]), -1.0, 1.0))
+    return _Mesh(V=V, F=F, N=N, A=0.5 * dbl, C=C, T=tri, adj=adj, ang=ang)
 
 
 def _components(n: int, edges: np.ndarray) -> np.ndarray:
@@ -195,8 +223,10 @@ class _GroupStats:
 
 def _group_stats(m: _Mesh, labels: np.ndarray, ng: int) -> _GroupStats:
     sel = labels >= 0
-    lab = labels[sel]
-    A, N, C = m.A[sel], m.N[sel], m.C[sel]
+    if sel.all():
+        lab, A, N, C, tri = labels, m.A, m.N, m.C, m.T
+    else:
+        lab, A, N, C, tri = labels[sel], m.A[sel], m.N[sel], m.C[sel], m.T[sel]
     area = np.bincount(lab, A, ng)
     nsum = np.column_stack([np.bincount(lab, A * N[:, k], ng) for k in range(3)])
     csum = np.column_stack([np.bincount(lab, A * C[:, k], ng) for k in range(3)])
@@ -204,7 +234,6 @@ def _group_stats(m: _Mesh, labels: np.ndarray, ng: int) -> _GroupStats:
     normal = nsum / np.where(nn > 0, nn, 1.0)[:, None]
     centroid = csum / np.where(area > 0, area, 1.0)[:, None]
     nrm, cen = normal[lab], centroid[lab]
-    tri = m.V[m.F[sel]]  # (k, 3, 3)
     dv = np.abs(np.einsum("kij,kj->ki", tri - cen[:, None, :], nrm))
     d = dv.max(axis=1)
     idx = np.arange(ng)
@@ -216,11 +245,7 @@ def _group_stats(m: _Mesh, labels: np.ndarray, ng: int) -> _GroupStats:
 
 def _object_features(obj: EnvironmentObject, s: ExtractionSettings
                      ) -> tuple[list[PlanarFeature], list[CylinderFeature]]:
-    mesh = obj.mesh
-    m = _Mesh(V=np.asarray(mesh.vertices, dtype=float), F=np.asarray(mesh.faces, dtype=np.int64),
-              N=np.asarray(mesh.face_normals, dtype=float), A=np.asarray(mesh.area_faces, dtype=float),
-              C=np.asarray(mesh.triangles_center, dtype=float), adj=np.asarray(mesh.face_adjacency),
-              ang=np.asarray(mesh.face_adjacency_angles, dtype=float))
+    m = _mesh_arrays(obj.mesh)
     nf = len(m.F)
     smooth = _components(nf, m.adj[m.ang < math.radians(s.smooth_angle_deg)])
     nc = int(smooth.max()) + 1
@@ -402,7 +427,7 @@ def _fit_cylinder(m: _Mesh, faces: np.ndarray, s: ExtractionSettings, obj_name: 
     xy = np.column_stack([(P - o) @ e1, (P - o) @ e2])
     c2, r = _fit_circle(xy)
     rms = float(np.sqrt(np.mean((np.linalg.norm(xy - c2, axis=1) - r) ** 2)))
-    if np.isfinite(rms) and rms > 1e-6 * max(r, 1e-3):
+    if np.isfinite(rms) and rms > 0.01 * s.distance_tol:
         # noisy normals give a rough axis: refine all five parameters on the vertices
         a, axis_pt, r, rms = _refine_cylinder(P, a, o + c2[0] * e1 + c2[1] * e2, r)
         a = a if a[np.argmax(np.abs(a))] > 0 else -a
