@@ -284,6 +284,17 @@ def test_wide_cylinder_not_reported_nor_its_facets():
     assert len(fs2.cylinders) == 1 and fs2.cylinders[0].radius == pytest.approx(0.25, rel=1e-9)
 
 
+def test_small_curved_parts_give_nothing():
+    knobs = [trimesh.creation.icosphere(subdivisions=2, radius=0.01) for _ in range(5)]
+    for i, k in enumerate(knobs):
+        k.apply_translation([0.1 * i, 0.0, 0.06])
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.2)  # large, curved, not a cylinder
+    sphere.apply_translation([2.0, 0, 0])
+    fs = extract_features(trimesh.util.concatenate([trimesh.creation.box((0.6, 0.4, 0.1)), sphere, *knobs]))
+    assert fs.cylinders == ()
+    assert len(fs.planes) == 6 and all(np.linalg.norm(f.origin) < 0.4 for f in fs.planes)
+
+
 def test_environment_names_order_and_determinism():
     rail = grid_cylinder(0.02, 1.0)
     rail2 = grid_cylinder(0.03, 0.5)

@@ -25,6 +25,8 @@ Method, per environment object (all per-face work is vectorised with numpy / sci
    are not supports; they are consumed anyway, so their facets are never reported as planes.
 4. **Other regions** (smoothly joined flat and curved parts, e.g. a box with filleted edges) are
    split into exact facets (dihedral angle below ``angle_tol_deg``), and the planar ones kept.
+   Curved regions that can give neither (area < ``min_plane_area`` and extent of the face
+   centroids < 0.9 ``min_cylinder_length``: knobs, bolts, small fillets) are skipped.
 5. **Merging.** Adjacent planar groups whose normals agree within ``angle_tol_deg`` and whose
    centroids lie within ``distance_tol`` of each other's plane are merged (if the union is still
    planar by the test of step 2).
@@ -265,10 +267,19 @@ def _object_features(obj: EnvironmentObject, s: ExtractionSettings
     leftover = np.zeros(nf, dtype=bool)
     rest = np.flatnonzero(~flat)
     if len(rest):
+        # small curved bits (fillets, bolts, knobs) can give neither a plane nor a rail: skip them
+        idx = np.arange(nc)
+        extent = np.max([np.asarray(ndimage.maximum(m.C[:, k], smooth, idx))
+                         - np.asarray(ndimage.minimum(m.C[:, k], smooth, idx)) for k in range(3)], axis=0)
+        long_enough = extent[rest] >= 0.9 * s.min_cylinder_length
+        rest = rest[long_enough | (st.area[rest] >= s.min_plane_area)]
         order = np.argsort(smooth, kind="stable")
         starts = np.searchsorted(smooth[order], np.arange(nc + 1))
         for c in rest:
             faces = order[starts[c]:starts[c + 1]]
+            if extent[c] < 0.9 * s.min_cylinder_length:
+                leftover[faces] = True  # too short for a rail: look for exact facets only
+                continue
             consumed, feat = _fit_cylinder(m, faces, s, obj.name)
             if feat is not None:
                 cylinders.append(feat)
