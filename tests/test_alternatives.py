@@ -46,7 +46,8 @@ def _no_penetration(b, ps: PostureSet) -> None:
         for c in a.result.contacts:
             seg = b.model.site(c.site).segment
             obj = c.surface.split("/plane")[0].split("/cylinder")[0].split("#")[0]
-            allowed |= {(seg, obj), (seg.replace("hand", "forearm"), obj)}
+            if obj in b.environment.names():
+                allowed |= {(seg, obj), (seg.replace("hand", "forearm"), obj)}
         for o in b.environment.objects:
             if _mesh_distance(o.mesh, b.task.target.position) <= 0.03:
                 allowed |= {(task_seg, o.name), ("pelvis", o.name), ("r_thigh", o.name), ("l_thigh", o.name)}
