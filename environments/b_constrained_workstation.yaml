@@ -3,17 +3,19 @@
 # Meshes: environments/make_meshes.py (workstation_b, B_TARGET).
 name: b_constrained_workstation
 description: >-
-  Right-palm reach to an object on the work surface (z = 0.90 m) inside an enclosure: a front
-  panel (manikin-side face at x = 0.45 m, top edge 1.05 m) below the opening, side panels at
-  y = +/-0.50 m and a back panel. The left hand can take support on the vertical front face at its
+  Right-palm reach to an object on the work surface (z = 0.80 m) 1.0 m ahead, inside an
+  enclosure: a front panel (manikin-side face at x = 0.45 m, top edge 0.95 m) below the opening,
+  side panels at y = +/-0.50 m and a back panel at x = 1.15 m. The left hand can take support on the vertical front face at its
   top, bottom or side edges (Fig. 11 a-c) or on horizontal faces.
 manikin: {sex: male, percentile: 50}
-stance: {both_feet: true, root_foot: r}
+# feet side by side in front of the panel (no step forward)
+stance: {both_feet: true, root_foot: r, free_foot_region_m: [0.10, 0.10]}
 environment:
   # one GLB with named nodes -> objects workstation/panel_front, workstation/worktop, ...
   - {file: meshes/b_workstation.glb, name: workstation, units: m, up: Z, mu: 0.5}
 task:
   end_effector: r_palm
-  target: {position_m: [0.85, -0.15, 0.95], z_axis: [0, 0, -1]}
+  # an object 0.03 m above the work surface, palm facing down onto it
+  target: {position_m: [1.00, -0.15, 0.83], z_axis: [0, 0, -1]}
 selection:
   support_sites: [l_palm, l_sole]

@@ -3,7 +3,7 @@
 # - table top at 90 % of the standing elbow height (CEN 2008): elbow-joint height of the
 #   50th-percentile male manikin 1.1724 m -> table top 1.0552 m (computed in make_meshes.py);
 # - a row of ten insert supports (wedges, faces at 45 deg in the sagittal plane, looking up and
-#   back at the operator), 0.06 m apart along y, centred at y = -0.10 m; only the six central ones
+#   back at the operator), 0.10 m apart along y (room for the hand between them), centred at y = -0.10 m; only the six central ones
 #   (insert_03 .. insert_08) were analysed in the paper; they are the variants below;
 # - fingered insertion force: Fx = -25 N, Fy = -60 N, Fz = 55 N (sec. 2.6), measured by the
 #   AMTI force platform under the supports, i.e. the force the hand exerts ON the workstation.
@@ -21,19 +21,20 @@ manikin: {sex: male, percentile: 50}
 stance: {both_feet: true, root_foot: r}
 environment:
   - {file: meshes/e_table.stl, name: table}
-  # ten named nodes -> objects inserts/insert_01 (leftmost, y = +0.17 m) .. inserts/insert_10 (y = -0.37 m)
+  # ten named nodes -> objects inserts/insert_01 (leftmost, y = +0.35 m) .. inserts/insert_10 (y = -0.55 m)
   - {file: meshes/e_inserts.glb, name: inserts}
 task:
   end_effector: r_palm
-  # centre of the 45-deg face of insert_05; the palm's outward normal points into the face
-  target: {position_m: [0.375, -0.07, 1.0802], z_axis: [0.70710678, 0, -0.70710678]}
+  # centre of the 45-deg face of insert_06 (in front of the right shoulder); the palm's outward
+  # normal points into the face
+  target: {position_m: [0.375, -0.15, 1.0802], z_axis: [0.70710678, 0, -0.70710678]}
   force_N: [60, 25, -55]
 selection:
   support_sites: [l_palm]
 variants:
-  - {name: insert_03, task: {target: {position_m: [0.375, 0.05, 1.0802]}}}
-  - {name: insert_04, task: {target: {position_m: [0.375, -0.01, 1.0802]}}}
-  - {name: insert_05, task: {target: {position_m: [0.375, -0.07, 1.0802]}}}
-  - {name: insert_06, task: {target: {position_m: [0.375, -0.13, 1.0802]}}}
-  - {name: insert_07, task: {target: {position_m: [0.375, -0.19, 1.0802]}}}
-  - {name: insert_08, task: {target: {position_m: [0.375, -0.25, 1.0802]}}}
+  - {name: insert_03, task: {target: {position_m: [0.375, 0.15, 1.0802]}}}
+  - {name: insert_04, task: {target: {position_m: [0.375, 0.05, 1.0802]}}}
+  - {name: insert_05, task: {target: {position_m: [0.375, -0.05, 1.0802]}}}
+  - {name: insert_06, task: {target: {position_m: [0.375, -0.15, 1.0802]}}}
+  - {name: insert_07, task: {target: {position_m: [0.375, -0.25, 1.0802]}}}
+  - {name: insert_08, task: {target: {position_m: [0.375, -0.35, 1.0802]}}}

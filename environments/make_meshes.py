@@ -77,14 +77,15 @@ A_TARGET = (0.97, -0.10, 0.78)
 
 # ----------------------------------------------------------------------------- (b) Fig. 11
 B_FRONT_X = 0.45          # manikin-side face of the front panel [m]
-B_WORKTOP_Z = 0.90        # work surface inside the enclosure [m]
-B_LIP_Z = 1.05            # top edge of the front panel (below the opening) [m]
-B_TARGET = (0.85, -0.15, 0.95)
+B_WORKTOP_Z = 0.80        # work surface inside the enclosure [m]
+B_LIP_Z = 0.95            # top edge of the front panel (below the opening) [m]
+B_TARGET = (1.00, -0.15, 0.83)
+B_DEPTH = 0.70            # front face to back face [m]
 
 
 def workstation_b() -> trimesh.Scene:
     x0, t = B_FRONT_X, 0.02
-    x1 = x0 + 0.60
+    x1 = x0 + B_DEPTH
     return scene({
         "panel_front": box((x0, -0.50, 0.0), (x0 + t, 0.50, B_LIP_Z)),
         "worktop": box((x0 + t, -0.48, B_WORKTOP_Z - 0.04), (x1 - t, 0.48, B_WORKTOP_Z)),
@@ -137,7 +138,7 @@ D_TARGET = (-0.40, 0.0, 0.45)
 
 # ----------------------------------------------------------------------------- (e) insert fitting
 E_TABLE = {"x": (0.30, 0.90), "y": (-0.60, 0.60)}
-E_INSERT = {"x0": 0.35, "depth": 0.05, "width": 0.03, "pitch": 0.06, "row_center_y": -0.10, "count": 10}
+E_INSERT = {"x0": 0.35, "depth": 0.05, "width": 0.03, "pitch": 0.10, "row_center_y": -0.10, "count": 10}
 
 
 def elbow_height_m() -> float:

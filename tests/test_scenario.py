@@ -97,7 +97,7 @@ def test_b_enclosure_with_vertical_panels(built: dict[str, BuiltScenario]) -> No
                                           ("panel_front", "panel_left", "panel_right", "panel_back", "worktop")}
     front = _faces_with_normal(b.environment, "workstation/panel_front", (-1, 0, 0))
     assert front[:, 0] == pytest.approx(0.45)                       # vertical face towards the manikin
-    assert np.ptp(front[:, 2]) == pytest.approx(1.05) and np.ptp(front[:, 1]) == pytest.approx(1.0)
+    assert np.ptp(front[:, 2]) == pytest.approx(0.95) and np.ptp(front[:, 1]) == pytest.approx(1.0)
     p = b.task.target.position
     inner_left = _faces_with_normal(b.environment, "workstation/panel_left", (0, -1, 0))[:, 1].max()
     inner_right = _faces_with_normal(b.environment, "workstation/panel_right", (0, 1, 0))[:, 1].min()
@@ -389,3 +389,12 @@ def test_solve_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert "scenario file not found" in capsys.readouterr().err
     assert main(["solve", str(ENV / "f_polishing_board.yaml"), "--variant", "p9"]) == 2
     assert "no variant 'p9'" in capsys.readouterr().err
+
+
+def test_solve_infeasible_without_a_set_reason_prints_the_posture_reason(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    p0 = PostureResult("infeasible", reason="collision: the r_hand penetrates table by 27 mm", reason_code="collision")
+    monkeypatch.setattr(alternatives, "find_postures",
+                        lambda *a, **kw: PostureSet("infeasible", alternatives=[Alternative("p0", [], p0)]))
+    assert main(["solve", str(ENV / "e_insert_fitting.yaml"), "-o", str(tmp_path), "--quiet"]) == 0
+    assert "no feasible posture: collision: the r_hand penetrates table by 27 mm" in capsys.readouterr().out

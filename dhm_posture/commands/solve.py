@@ -111,7 +111,11 @@ def run(args: argparse.Namespace) -> int:
     if postures.support_needed:
         print(f"support needed: {postures.support_reason}")
     if postures.status != "feasible":
-        print(postures.reason or "no feasible posture")
+        why = postures.reason
+        if not why:  # fall back on the unsupported posture's own reason
+            first = next((a.result.reason for a in postures.alternatives if a.result.reason), "")
+            why = f"no feasible posture: {first}" if first else "no feasible posture"
+        print(why)
     else:
         best = postures.feasible[0]
         print(f"best: {best.id} ({', '.join(best.supports) or 'no support'})")
