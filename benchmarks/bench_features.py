@@ -5,7 +5,8 @@ boxes and cabinets, and many tessellated rails and bars (grid-meshed cylinders, 
 near-equilateral triangles) at assorted orientations. It is written as one binary STL (the usual
 single-file CAD export: every triangle carries its own vertices, so loading includes merging
 vertices), then timed: ``load_mesh`` (read + validate + merge), ``extract_features`` and the sum.
-Goal: load + extract <= 10 s. Peer, in the same run on the same loaded mesh: trimesh's own
+Goal: load + extract <= 10 s. The same parts are also written as a GLB scene of named
+objects (one object per part: per-object overhead) and timed load + extract. Peer, in the same run on the same loaded mesh: trimesh's own
 coplanar-facet computation ``mesh.facets`` (+ ``facets_boundary``), which finds only exact planar
 facets (no bounding polygons, no cylinders).
 
@@ -63,8 +64,9 @@ def subdivided_box(extents: tuple[float, float, float], center: tuple[float, flo
     return m
 
 
-def workstation(target_triangles: int = 1_000_000, seed: int = 0) -> tuple[trimesh.Trimesh, dict[str, object]]:
-    """The benchmark workstation (one mesh [m]) and what was built into it."""
+def workstation_parts(target_triangles: int = 1_000_000, seed: int = 0
+                      ) -> tuple[list[trimesh.Trimesh], dict[str, object]]:
+    """The benchmark workstation's parts (meshes [m]) and what was built into them."""
     rng = np.random.default_rng(seed)
     parts = [subdivided_box((1.6, 0.8, 0.04), (0.9, 0.0, 0.74), 7)]  # table top, 196 608 triangles
     for x in (0.15, 1.65):
@@ -87,7 +89,13 @@ def workstation(target_triangles: int = 1_000_000, seed: int = 0) -> tuple[trime
         parts.append(c)
         rails.append(r)
         n += len(c.faces)
-    return trimesh.util.concatenate(parts), {"rails": rails, "top_area": 1.6 * 0.8}
+    return parts, {"rails": rails, "top_area": 1.6 * 0.8}
+
+
+def workstation(target_triangles: int = 1_000_000, seed: int = 0) -> tuple[trimesh.Trimesh, dict[str, object]]:
+    """The benchmark workstation as one mesh [m] and what was built into it."""
+    parts, built = workstation_parts(target_triangles, seed)
+    return trimesh.util.concatenate(parts), built
 
 
 def main() -> None:
@@ -97,7 +105,8 @@ def main() -> None:
     args = ap.parse_args()
     print("machine:", machine())
     print(f"trimesh {trimesh.__version__}, numpy {np.__version__}")
-    mesh, built = workstation(args.triangles)
+    parts, built = workstation_parts(args.triangles)
+    mesh = trimesh.util.concatenate(parts)
     rails = built["rails"]
     assert isinstance(rails, list)
     with tempfile.TemporaryDirectory() as tmp:
@@ -118,13 +127,26 @@ def main() -> None:
             facets = peer_mesh.facets
             _ = peer_mesh.facets_boundary
             t_peer.append(time.perf_counter() - t)
+        # the same workstation as a GLB scene of named parts (one object each)
+        scene = trimesh.Scene()
+        for i, p in enumerate(parts):
+            scene.add_geometry(p, geom_name=f"part{i:03d}", node_name=f"part{i:03d}")
+        glb = Path(tmp) / "workstation.glb"
+        scene.export(glb)
+        t_scene = []
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            fs_scene = extract_features(Environment(tuple(load_mesh(glb, name="ws"))))
+            t_scene.append(time.perf_counter() - t)
     # sanity: the features are the ones built
     top = max((f for f in fs.planes if f.normal[2] > 0.9999), key=lambda f: f.area)
     assert abs(top.area / float(built["top_area"]) - 1) < 1e-6 and abs(top.origin[2] - 0.76) < 1e-6, top
     radii = np.sort([c.radius for c in fs.cylinders])
     assert len(radii) == len(rails) and np.allclose(radii, np.sort(rails), rtol=1e-6), (len(radii), len(rails))
 
-    load_s, ext_s, peer_s = (float(np.median(x)) for x in (t_load, t_ext, t_peer))
+    assert len(fs_scene.cylinders) == len(rails) and len(fs_scene.planes) == len(fs.planes)
+
+    load_s, ext_s, peer_s, scene_s = (float(np.median(x)) for x in (t_load, t_ext, t_peer, t_scene))
     total = load_s + ext_s
     print(f"features: {len(fs.planes)} planes, {len(fs.cylinders)} cylinders; trimesh facets: {len(facets)}")
     print(f"load_mesh (read STL + validate + merge)  {load_s:7.2f} s   (runs: {np.round(t_load, 2).tolist()})")
@@ -132,11 +154,14 @@ def main() -> None:
     print(f"load + extract                           {total:7.2f} s")
     print(f"peer: trimesh mesh.facets + boundary     {peer_s:7.2f} s   (runs: {np.round(t_peer, 2).tolist()})")
     print(f"ratio extract / trimesh facets           {ext_s / peer_s:7.2f}")
+    print(f"GLB scene, {len(parts)} named parts: load + extract {scene_s:7.2f} s   "
+          f"(runs: {np.round(t_scene, 2).tolist()})")
     figure("features", "load_s", load_s, "s", "", "")
     figure("features", "extract_s", ext_s, "s", "", "trimesh_facets")
     figure("features", "load_plus_extract_s", total, "s", "<= 10", "")
     figure("features", "trimesh_facets_s", peer_s, "s", "", "self")
     figure("features", "ratio_extract_over_trimesh_facets", ext_s / peer_s, "x", "", "trimesh_facets")
+    figure("features", "glb_scene_load_plus_extract_s", scene_s, "s", "<= 10", "")
 
 
 if __name__ == "__main__":
