@@ -169,3 +169,50 @@ def joint_loads(result: PostureResult, model: HumanModel, wrenches: Mapping[str,
 def deg(x: float) -> float:
     """Radians to degrees (for labelled outputs)."""
     return math.degrees(x)
+
+
+def infer_task_load(result: PostureResult, model: HumanModel, *,
+                    candidates: Sequence[str] | None = None) -> tuple[str, np.ndarray, float] | None:
+    """The task load of a solver result, recovered from its equilibrium and its joint torques.
+
+    A result does not store its task. The force the body exerts on the environment follows from the
+    equilibrium of the body: ``f_task = gravity + floor reaction + support forces`` (what is left
+    over). The site is the one where that force reproduces ``result.torques`` best. A task moment
+    cannot be recovered (it is taken as zero), nor the torsional moments of sole contacts (small).
+
+    Returns:
+        ``(site, force exerted on the environment [N], relative torque residual)``, or ``None``
+        when the leftover force is negligible (a pure reach) or the result lacks the fields.
+    """
+    if len(result.ground_reaction_force) != 3 or not result.torques:
+        return None
+    bw = model.total_mass * 9.81
+    f = np.array([0.0, 0.0, -bw]) + np.asarray(result.ground_reaction_force, float)
+    for c in result.contacts:
+        if not (c.site.endswith("_sole") and c.surface == "floor"):
+            f = f + np.asarray(c.force, float)
+    if not np.all(np.isfinite(f)) or np.linalg.norm(f) < 1e-3 * bw:
+        return None
+    q = posture_q(result, model)
+    root, T = root_of(result)
+    sup = support_wrenches(result, model)
+    tau_ref = np.array([result.torques[n] for n in model.dof_names])
+    used = {c.site for c in result.contacts}
+    names = [s for s in (candidates or model.site_names) if s not in used]
+    # compare only DOFs off the load paths of area (sole) contacts, whose torsional moment is not stored
+    keep = np.ones(model.n_dof, dtype=bool)
+    for c in result.contacts:
+        if c.site.endswith("_sole"):
+            _, _, F = joint_loads(result, model, {c.site: np.array([0.0, 0.0, 1.0])}, gravity=False)
+            for k, j in enumerate(model.skeleton.joints):
+                if np.linalg.norm(F[:, k]) > 1e-9:
+                    keep[list(j.dofs)] = False
+    best: tuple[str, np.ndarray, float] | None = None
+    scale = max(float(np.abs(tau_ref).max()), 1.0)
+    for s in names:
+        w = merge_wrenches(sup, {s: -f})
+        tau = model.joint_torques(q, root=root, T_root=T, site_wrenches=w)
+        res = float(np.abs(tau - tau_ref)[keep].max(initial=0.0)) / scale
+        if best is None or res < best[2]:
+            best = (s, f, res)
+    return best

@@ -1,0 +1,50 @@
+"""``dhm-posture report``: assess the postures of a results folder; write an HTML report and its JSON.
+
+The folder is one written by ``find_postures``/``write_results`` (``summary.json`` and
+``posture_<id>.json``). Each posture gets a 3-D picture, per-joint effort and compressive-force
+bars coloured by level, swivel angles and RULA/REBA scores; with ``--ocra`` the postures are read
+as one work cycle and the OCRA index of each upper limb is added.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from dhm_posture.assess.ocra import OcraTask
+from dhm_posture.assess.report import write_report
+from dhm_posture.errors import DhmPostureError
+
+NAME = "report"
+HELP = "assess the postures of a results folder; write an HTML report (and JSON)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("results_dir", type=Path, help="folder with summary.json and posture_<id>.json")
+    p.add_argument("-o", "--out", type=Path, default=None,
+                   help="HTML file to write (default: RESULTS_DIR/report.html; the JSON goes next to it)")
+    p.add_argument("--load", nargs=4, action="append", metavar=("SITE", "FX", "FY", "FZ"),
+                   help="task load: body site and the force it exerts on the environment [N] (repeatable; "
+                        "default: recovered from each posture's equilibrium)")
+    p.add_argument("--ocra", nargs=3, type=float, metavar=("NTC", "CYCLE_S", "DURATION_MIN"),
+                   help="read the postures as one work cycle: technical actions per cycle, cycle time [s], "
+                        "net duration of the repetitive task [min]")
+    p.add_argument("--borg", type=float, default=None,
+                   help="perceived force over the cycle (Borg CR-10) for OCRA (default: from the joint effort)")
+    p.add_argument("--title", default="dhm_posture assessment", help="page title")
+
+
+def run(args: argparse.Namespace) -> int:
+    loads = None
+    if args.load:
+        try:
+            loads = [(site, [float(x) for x in f]) for site, *f in args.load]
+        except ValueError:
+            raise DhmPostureError("--load needs SITE FX FY FZ with numbers for the force [N]") from None
+    ocra = None
+    if args.ocra:
+        ocra = OcraTask(ntc=args.ocra[0], cycle_time_s=args.ocra[1], duration_min=args.ocra[2], borg=args.borg)
+    out = args.out or args.results_dir / "report.html"
+    path = write_report(args.results_dir, out, loads=loads, ocra=ocra, title=args.title)
+    print(f"wrote {path} and {path.with_suffix('.json')}")
+    return 0

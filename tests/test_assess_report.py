@@ -1,0 +1,96 @@
+"""HTML/JSON assessment report and the ``dhm-posture report`` command."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dhm_posture import HumanModel
+from dhm_posture.assess import AssessmentError
+from dhm_posture.assess._loads import infer_task_load
+from dhm_posture.assess.compressive import compressive_forces
+from dhm_posture.assess.ocra import OcraTask
+from dhm_posture.assess.report import load_results, write_report
+from dhm_posture.assess.rula import RulaTask, rula
+from dhm_posture.cli import main
+from dhm_posture.contact import PlanarRegion
+from dhm_posture.environment.alternatives import Alternative, PostureSet, write_results
+from dhm_posture.solve import PosturePredictor, SupportContact, Target, Task
+
+PUSH = [80.0, 0.0, 0.0]
+
+
+@pytest.fixture(scope="module")
+def results(male: HumanModel):
+    pr = PosturePredictor(male)
+    table = PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (0.6, 0.6), mu=0.5)
+    task = Task("r_palm", Target([0.62, -0.25, 1.1], z_axis=[1, 0, 0]), force=PUSH)
+    rs = [pr.predict(task), pr.predict(task, supports=[SupportContact("l_palm", table)])]
+    assert all(r.feasible for r in rs)
+    return rs
+
+
+@pytest.fixture(scope="module")
+def results_dir(results, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    alts = [Alternative("p0", [], results[0], rank=1), Alternative("p1", ["l_palm@table"], results[1], rank=0)]
+    return write_results(PostureSet("feasible", alternatives=alts), tmp_path_factory.mktemp("run"))
+
+
+def test_task_load_is_recovered(male: HumanModel, results) -> None:
+    for r in results:
+        site, f, res = infer_task_load(r, male)
+        assert site == "r_palm" and np.allclose(f, PUSH, atol=1e-6) and res < 1e-9
+
+
+def test_report_from_folder(male: HumanModel, results, results_dir: Path, tmp_path: Path) -> None:
+    out = write_report(results_dir, tmp_path / "rep" / "report.html")
+    page = out.read_text()
+    data = json.loads(out.with_suffix(".json").read_text())
+    assert page.startswith("<!DOCTYPE html>") and page.count("data:image/png;base64,") >= 6  # 3 figures each
+    for pid, r in zip(("p0", "p1"), results, strict=True):
+        assert f"Posture {pid}" in page
+        assert f"{r.lambda_overall:.3f}" in page
+    # the JSON has the same numbers as the assessment functions
+    for d, r in zip(data["postures"], results, strict=True):
+        assert d["lambda_overall"] == pytest.approx(r.lambda_overall)
+        assert d["loads"] == [{"site": "r_palm", "force_N": pytest.approx(PUSH, abs=1e-6)}]
+        comp = compressive_forces(r, [("r_palm", PUSH)], model=male)
+        assert [c["joint"] for c in d["compressive"]] == [c.joint for c in comp]
+        assert [c["compressive_N"] for c in d["compressive"]] == pytest.approx([c.compressive_N for c in comp])
+        ru = rula(r, RulaTask(load_kg=80.0 / 9.81))
+        assert d["rula"]["r"]["grand"] == ru["r"].grand
+        assert f"{d['compressive'][3]['compressive_N']:.1f}" in page
+    assert data["postures"][1]["supports"] == ["l_sole@floor", "l_palm@table"]
+    # JSON round trip: reading and writing again gives the same text
+    text = out.with_suffix(".json").read_text()
+    assert json.dumps(json.loads(text), indent=1) == text
+
+
+def test_report_with_ocra_and_list(results, tmp_path: Path) -> None:
+    task = OcraTask(ntc=3, cycle_time_s=3.89, duration_min=240.0, borg=2.0)
+    out = write_report(results, tmp_path / "r.html", ids=["a", "b"], ocra=task)
+    data = json.loads(out.with_suffix(".json").read_text())
+    o = data["ocra"]["r"]
+    # ATA = 3*60/3.89*240 = 11105.4 -> 11105; RTA = 30 * Po * 0.7 (CT < 15 s) * 1 * 0.65 (Borg 2) * 240 * 1 * 1
+    assert o["ata"] == 11105
+    assert o["rta"] == pytest.approx(30 * o["multipliers"]["posture"] * 0.7 * 0.65 * 240)
+    assert o["index"] == pytest.approx(o["ata"] / o["rta"])
+    page = out.read_text()
+    assert "OCRA index of the cycle" in page and f"{o['index']:.2f}" in page
+    with pytest.raises(AssessmentError, match="ids"):
+        write_report(results, tmp_path / "x.html", ids=["a"])
+
+
+def test_cli_report(results_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cli.html"
+    assert main(["report", str(results_dir), "-o", str(out), "--ocra", "3", "3.89", "0.39", "--borg", "2"]) == 0
+    assert out.exists() and out.with_suffix(".json").exists()
+    assert "wrote" in capsys.readouterr().out
+    data = json.loads(out.with_suffix(".json").read_text())
+    assert [d["id"] for d in data["postures"]] == ["p0", "p1"] and data["ocra"]["r"]["ata"] == 18
+    assert main(["report", str(tmp_path / "nothing")]) == 2
+    assert "summary.json" in capsys.readouterr().err
+    assert len(load_results(results_dir)) == 2
