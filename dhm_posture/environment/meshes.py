@@ -19,8 +19,13 @@ scene-graph node (sorted by node name), called ``"<name or stem>/<node name>"``;
 unique across files that way. Duplicate object names in one :class:`Environment` are an error.
 
 Formats (through trimesh): STL, OBJ, PLY, OFF, GLB/glTF; STEP (``.step``/``.stp``) through
-the optional ``cascadio`` package (``pip install dhm_posture[step]``). Note that glTF files
+the optional ``cascadio`` package (``pip install dhm_posture[step]``), which tessellates the STEP
+file to a GLB that trimesh then reads; ``units`` and ``up`` apply to that GLB (check the result
+with ``dhm-posture features``; this path is not covered by the tests). Note that glTF files
 written by most CAD/DCC tools are Y-up by the glTF convention: pass ``up="Y"`` for those.
+
+Meshes should be consistently wound (outward normals, as CAD exports of closed solids are):
+extraction takes each face's normal from its winding.
 
 Validation (each failure raises :class:`MeshError` naming the file and the fix): missing or
 unreadable file, unknown format, empty mesh, NaN/inf vertices, absurd size for the stated units
@@ -39,6 +44,7 @@ from typing import Any, Literal
 
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
 from dhm_posture.errors import DhmPostureError, UnknownName
 
@@ -334,7 +340,8 @@ def _read(path: Path) -> trimesh.Trimesh | trimesh.Scene:
 
 
 def load_mesh(path: str | Path, *, units: Literal["m", "mm", "in"] = "m", up: Literal["Z", "Y"] = "Z",
-              transform: Any = None, name: str | None = None, mu: float = 0.5) -> list[EnvironmentObject]:
+              transform: ArrayLike | None = None, name: str | None = None, mu: float = 0.5
+              ) -> list[EnvironmentObject]:
     """Load one mesh file as environment objects in the world frame.
 
     Args:
