@@ -130,8 +130,8 @@ def write_results(postures: PostureSet, out_dir: str | Path) -> Path:
 
 
 
-#: keep-out slots reserved in every problem when collision avoidance is on
-KEEP_OUT_SLOTS = 24
+#: keep-out slots of the problems solved with collision constraints (two per separating plane)
+KEEP_OUT_SLOTS = 16
 #: iterate-and-constrain rounds of the collision loop
 COLLISION_ROUNDS = 3
 
@@ -174,12 +174,14 @@ class _Solver:
 
     def solve(self, stance: Stance, supports: Sequence[SupportContact], objects: Sequence[str],
               initial: np.ndarray | None = None) -> tuple[PostureResult, float]:
+        t_start = time.perf_counter()
         m = self.model
-        r = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options,
-                                   initial=initial)
+        # collision constraints enter only when a penetration shows (cheaper problems otherwise)
+        plain = replace(self.options, keep_out_slots=0)
+        r = self.predictor.predict(self.task, stance=stance, supports=supports, options=plain, initial=initial)
         if initial is not None:
             # the problem is non-convex: also start from the default postures, keep the better optimum
-            r2 = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options)
+            r2 = self.predictor.predict(self.task, stance=stance, supports=supports, options=plain)
             if r2.feasible and (not r.feasible or r2.lambda_overall < r.lambda_overall):
                 r = r2
         if self.checker is None or not r.segment_frames:
@@ -190,12 +192,21 @@ class _Solver:
         for _ in range(COLLISION_ROUNDS):
             if not r.feasible or not self.checker.penetrations(r.segment_frames, allowed=allowed, tolerance=tol):
                 break
-            for pl in self.checker.separating_planes(r.segment_frames, allowed=allowed, clearance=0.002,
-                                                     tolerance=0.03):
+            planes = self.checker.separating_planes(r.segment_frames, allowed=allowed, clearance=0.002,
+                                                    tolerance=0.03)
+            # penetrating pairs first, then the nearest: the slots are few
+            def depth_of(pl: Any, frames: dict = r.segment_frames) -> float:
+                p0, p1 = self.checker.capsule_end_points(pl.segment, frames)
+                return -float(np.min(pl.margins(p0, p1, self.checker.capsule_radius(pl.segment))))
+
+            planes.sort(key=lambda pl: -depth_of(pl))
+            for pl in reversed(planes):
                 cap = next(c for c in self.checker.capsules if c.segment == pl.segment)
                 rad = self.checker.capsule_radius(pl.segment)
                 for k, pt in enumerate((cap.p0_local, cap.p1_local)):
-                    keep[(pl.segment, pl.object_name, k)] = KeepOut(pl.segment, pt, pl.normal, pl.offset + rad)
+                    key = (pl.segment, pl.object_name, tuple(np.round(pl.normal, 1)), k)
+                    keep.pop(key, None)   # re-insert: the latest planes are kept when slots run out
+                    keep[key] = KeepOut(pl.segment, pt, pl.normal, pl.offset + rad)
             kos = list(keep.values())[-KEEP_OUT_SLOTS:]
             q = np.array([r.joint_angles[n] for n in m.dof_names])
             rk = self.predictor.predict(self.task, stance=stance, supports=supports, options=self.options,
@@ -206,6 +217,7 @@ class _Solver:
                 break
             r = rk
         depth = self.checker.max_depth(r.segment_frames, allowed=allowed) if r.segment_frames else float("nan")
+        r.solve_time_s = time.perf_counter() - t_start
         if r.feasible and depth > tol:
             worst = self.checker.penetrations(r.segment_frames, allowed=allowed, tolerance=tol)[0]
             r.status = "infeasible"

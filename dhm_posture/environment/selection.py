@@ -73,7 +73,7 @@ class SelectionOptions:
     max_contact_sets: int = 12
     duplicate_tolerance_deg: float = 3.0
     region_half_size: float = 0.25
-    reach_margin: float = 0.2
+    reach_margin: float = 0.3
     require_benefit: bool = True
     collision_free: bool = True
     collision_tolerance: float = 0.005
