@@ -138,6 +138,7 @@ def test_supported_arm_and_bad_task(male: HumanModel) -> None:
     assert rula_from_angles(b)["r"].upper_arm == 3 and rula_from_angles(sup)["r"].upper_arm == 2
     r = posture_result(male, {}, root="r_foot")
     assert rula(r)["r"].legs == 2  # one foot only
+    assert [x["r"].legs for x in rula([r, r])] == [2, 2]  # a time series
     with pytest.raises(AssessmentError, match="load_kg"):
         RulaTask(load_kg=-1.0)
     with pytest.raises(AssessmentError, match="coupling"):

@@ -2,16 +2,36 @@
 
 Joint effort and its levels (:mod:`.effort`), joint compressive forces and overloading torques
 (Fortini et al.; :mod:`.compressive`), arm swivel angles (Khonasty et al.; :mod:`.swivel`), the OCRA
-index (:mod:`.ocra`), RULA and REBA scores (:mod:`.rula`, :mod:`.reba`), exertion and reach
-capability (:mod:`.capability`) and the HTML/JSON report (:mod:`.report`). Every function works on
-a :class:`~dhm_posture.solve.result.PostureResult` or a time series (list) of them.
+index (:mod:`.ocra`), RULA and REBA scores (:mod:`.rula`, :mod:`.reba`, from :mod:`.body_angles`),
+exertion and reach capability (:mod:`.capability`) and the HTML/JSON report (:mod:`.report`).
+Every function works on a :class:`~dhm_posture.solve.result.PostureResult` or a time series (list)
+of them. Literature tables are in ``assess/data/*.toml`` with their sources.
 """
 
 from __future__ import annotations
 
 from dhm_posture.assess._common import AssessmentError, level
+from dhm_posture.assess._loads import infer_task_load, posture_result
+from dhm_posture.assess.body_angles import ArmAngles, BodyAngles, body_angles
+from dhm_posture.assess.capability import (
+    ExertionCapability,
+    ReachCapability,
+    max_exertion,
+    max_exertion_fixed,
+    max_reach,
+)
+from dhm_posture.assess.compressive import JointCompression, compressive_forces, overloading_torques
+from dhm_posture.assess.effort import EffortAssessment, joint_effort, recompute_effort
 from dhm_posture.assess.ocra import OcraMultipliers, OcraResult, OcraTask, ocra_from_time_series, ocra_index
+from dhm_posture.assess.reba import RebaScore, RebaTask, reba
+from dhm_posture.assess.report import assess_posture, write_report
+from dhm_posture.assess.rula import RulaScore, RulaTask, rula
+from dhm_posture.assess.swivel import SwivelAngle, swivel_angle, swivel_angles
 
 __all__ = [
-    "AssessmentError", "OcraMultipliers", "OcraResult", "OcraTask", "level", "ocra_from_time_series", "ocra_index",
+    "ArmAngles", "AssessmentError", "BodyAngles", "EffortAssessment", "ExertionCapability", "JointCompression",
+    "OcraMultipliers", "OcraResult", "OcraTask", "ReachCapability", "RebaScore", "RebaTask", "RulaScore", "RulaTask",
+    "SwivelAngle", "assess_posture", "body_angles", "compressive_forces", "infer_task_load", "joint_effort", "level",
+    "max_exertion", "max_exertion_fixed", "max_reach", "ocra_from_time_series", "ocra_index", "overloading_torques",
+    "posture_result", "reba", "recompute_effort", "rula", "swivel_angle", "swivel_angles", "write_report",
 ]

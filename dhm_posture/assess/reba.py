@@ -9,10 +9,11 @@ B[upper arm, lower arm, wrist] + coupling, REBA = Table C[A, B] + activity, per 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from dhm_posture.assess._common import AssessmentError
+from dhm_posture.assess._common import AssessmentError, as_results
 from dhm_posture.assess._data import load_table
 from dhm_posture.assess.body_angles import ArmAngles, BodyAngles, body_angles
 from dhm_posture.solve.result import PostureResult
@@ -186,6 +187,9 @@ def reba_from_angles(b: BodyAngles, task: RebaTask | None = None) -> dict[str, R
     return out
 
 
-def reba(result: PostureResult, task: RebaTask | None = None) -> dict[str, RebaScore]:
-    """REBA scores of a posture, per arm side (``{"r": ..., "l": ...}``); the worse is the posture's."""
-    return reba_from_angles(body_angles(result), task)
+def reba(results: PostureResult | Sequence[PostureResult],
+         task: RebaTask | None = None) -> dict[str, RebaScore] | list[dict[str, RebaScore]]:
+    """REBA scores per arm side (``{"r": ..., "l": ...}``, the worse is the posture's); a list for a time series."""
+    rs = as_results(results)
+    out = [reba_from_angles(body_angles(r), task) for r in rs]
+    return out[0] if isinstance(results, PostureResult) else out

@@ -200,9 +200,10 @@ def _stick_figure(result: PostureResult, model: HumanModel, loads: Sequence[Load
     ax.set_zlim(c[2] - r, c[2] + r)
     ax.set_box_aspect((1, 1, 1))
     ax.view_init(elev=15, azim=-60)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    ax.tick_params(labelsize=6)
+    ax.set_xlabel("x [m]", fontsize=7)
+    ax.set_ylabel("y [m]", fontsize=7)
+    ax.set_zlabel("z [m]", fontsize=7)
     return _png(fig)
 
 

@@ -10,10 +10,11 @@ separately (score A uses that arm; score B the neck, trunk and legs) and the gra
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from dhm_posture.assess._common import AssessmentError
+from dhm_posture.assess._common import AssessmentError, as_results
 from dhm_posture.assess._data import load_table
 from dhm_posture.assess.body_angles import ArmAngles, BodyAngles, body_angles
 from dhm_posture.solve.result import PostureResult
@@ -184,6 +185,9 @@ def rula_from_angles(b: BodyAngles, task: RulaTask | None = None) -> dict[str, R
     return out
 
 
-def rula(result: PostureResult, task: RulaTask | None = None) -> dict[str, RulaScore]:
-    """RULA scores of a posture, per arm side (``{"r": ..., "l": ...}``); the worse is the posture's."""
-    return rula_from_angles(body_angles(result), task)
+def rula(results: PostureResult | Sequence[PostureResult],
+         task: RulaTask | None = None) -> dict[str, RulaScore] | list[dict[str, RulaScore]]:
+    """RULA scores per arm side (``{"r": ..., "l": ...}``, the worse is the posture's); a list for a time series."""
+    rs = as_results(results)
+    out = [rula_from_angles(body_angles(r), task) for r in rs]
+    return out[0] if isinstance(results, PostureResult) else out
