@@ -94,3 +94,17 @@ def test_cli_report(results_dir: Path, tmp_path: Path, capsys: pytest.CaptureFix
     assert main(["report", str(tmp_path / "nothing")]) == 2
     assert "summary.json" in capsys.readouterr().err
     assert len(load_results(results_dir)) == 2
+
+
+def test_report_with_an_infeasible_posture(results, tmp_path: Path) -> None:
+    # an infeasible result written with nulls (NaN) still gets a section, without effort numbers
+    d = json.loads(results[0].to_json())
+    d.update(status="infeasible", reason="over-strength: test", reason_code="over-strength",
+             lambda_overall=None, lambda_dof={k: None for k in d["lambda_dof"]})
+    from dhm_posture.solve.result import PostureResult
+
+    bad = PostureResult.from_dict(d)
+    out = write_report([results[1], bad], tmp_path / "mixed.html")
+    data = json.loads(out.with_suffix(".json").read_text())
+    assert data["postures"][1]["effort"] is None and data["postures"][1]["lambda_overall"] is None
+    assert "over-strength: test" in out.read_text()

@@ -54,7 +54,8 @@ class EffortAssessment:
 
 
 def _assess(lam_dof: dict[str, float], lam_joint: dict[str, float], overall: float) -> EffortAssessment:
-    if not lam_dof or not all(math.isfinite(v) for v in lam_dof.values()):
+    if not lam_dof or not all(isinstance(v, int | float) and math.isfinite(v) for v in
+                              (*lam_dof.values(), *lam_joint.values(), overall)):
         raise AssessmentError("result.lambda_dof must hold a finite effort for every DOF (is it a solver result?)")
     levels: dict[str, Level] = {}
     for j, lj in lam_joint.items():

@@ -111,11 +111,19 @@ def assess_posture(result: PostureResult, *, model: HumanModel | None = None, lo
         out["loads_source"] = "given"
     out["loads"] = [{"site": s, "force_N": list(map(float, f))} for s, f in loads]
     load_kg = sum(float(np.linalg.norm(f)) for _, f in loads) / _G
-    out["effort"] = joint_effort(result).to_dict() if result.lambda_dof else None
+    try:
+        out["effort"] = joint_effort(result).to_dict()  # type: ignore[union-attr]
+    except AssessmentError:  # no finite efforts (e.g. an infeasible result written with nulls)
+        out["effort"] = None
     out["compressive"] = [c.to_dict() for c in compressive_forces(result, loads, model=m)] if loads else []  # type: ignore[union-attr]
     out["swivel"] = {k: v.to_dict() for k, v in swivel_angles(result).items()}  # type: ignore[union-attr]
-    out["rula"] = {k: v.to_dict() for k, v in rula(result, rula_task or RulaTask(load_kg=load_kg)).items()}
-    out["reba"] = {k: v.to_dict() for k, v in reba(result, reba_task or RebaTask(load_kg=load_kg)).items()}
+    try:
+        ru = rula(result, rula_task or RulaTask(load_kg=load_kg))
+        rb = reba(result, reba_task or RebaTask(load_kg=load_kg))
+        out["rula"] = {k: v.to_dict() for k, v in ru.items()}  # type: ignore[union-attr]
+        out["reba"] = {k: v.to_dict() for k, v in rb.items()}  # type: ignore[union-attr]
+    except AssessmentError:
+        out["rula"] = out["reba"] = None
     out["contacts"] = [{"site": c.site, "surface": c.surface, "force_N": c.force, "normal_force_N": c.normal_force,
                         "friction_angle_deg": c.friction_angle_deg} for c in result.contacts]
     return _clean(out)
@@ -277,6 +285,8 @@ def _posture_html(d: dict[str, Any], result: PostureResult, model: HumanModel) -
         [[s, _f(v["angle_deg"], 1), _f(v["signed_deg"], 1), _f(v["elbow_angle_deg"], 1), v["well_defined"]]
          for s, v in sw.items()]))
     ru, re = d["rula"], d["reba"]
+    if ru is None or re is None:
+        return "<section>" + "".join(parts) + "</section>"
     parts.append("<h3>RULA / REBA</h3>" + _table(
         ["side", "RULA grand", "RULA action level", "upper arm", "lower arm", "wrist", "neck", "trunk", "legs",
          "REBA score", "REBA risk"],
@@ -339,8 +349,9 @@ def write_report(source: str | Path | Sequence[PostureResult], out_html: str | P
             "(strength for effort and overloading torque; data/compressive.toml for compressive forces).</p>")]
     body.append(_table(["posture", "status", "lambda_overall", "RULA (r/l)", "REBA (r/l)"],
                        [[html.escape(d["id"]), d["status"], _f(d["lambda_overall"]),
-                         f"{d['rula']['r']['grand']}/{d['rula']['l']['grand']}",
-                         f"{d['reba']['r']['score']}/{d['reba']['l']['score']}"] for d in data["postures"]]))
+                         f"{d['rula']['r']['grand']}/{d['rula']['l']['grand']}" if d["rula"] else "n/a",
+                         f"{d['reba']['r']['score']}/{d['reba']['l']['score']}" if d["reba"] else "n/a"]
+                        for d in data["postures"]]))
     if "ocra" in data:
         body.append(_ocra_html(data["ocra"]))
     for d, (_, r) in zip(data["postures"], postures, strict=True):
