@@ -81,6 +81,37 @@ def grid_plate(size: tuple[float, float], hole: tuple[float, float, float, float
     return trimesh.Trimesh(**trimesh.triangles.to_kwargs(np.array(tris, dtype=float)), process=True)
 
 
+def bent_tube(r: float, l1: float, bend_r: float, l2: float, sections: int = 32, elbow: int = 16
+              ) -> trimesh.Trimesh:
+    """Closed tube: along +X for l1, a 90 deg bend of radius bend_r (``elbow`` rings), along +Y for l2."""
+    step = 2 * np.pi * r / sections
+    pts = [[x, 0, 0] for x in np.linspace(0, l1, round(l1 / step) + 1)]
+    tan = [[1, 0, 0]] * len(pts)
+    for a in np.linspace(0, np.pi / 2, elbow + 1)[1:]:
+        pts.append([l1 + bend_r * np.sin(a), bend_r * (1 - np.cos(a)), 0])
+        tan.append([np.cos(a), np.sin(a), 0])
+    for y in np.linspace(0, l2, round(l2 / step) + 1)[1:]:
+        pts.append([l1 + bend_r, bend_r + y, 0])
+        tan.append([0, 1, 0])
+    pts, tan = np.array(pts, float), np.array(tan, float)
+    th = np.linspace(0, 2 * np.pi, sections, endpoint=False)
+    z = np.array([0, 0, 1.0])
+    V = [p + r * (np.cos(th)[:, None] * z + np.sin(th)[:, None] * np.cross(t, z)) for p, t in zip(pts, tan, strict=True)]
+    V = np.vstack([*V, pts[0], pts[-1]])
+    n, F = len(pts), []
+    for i in range(n - 1):
+        for j in range(sections):
+            a, b = i * sections + j, i * sections + (j + 1) % sections
+            F += [[a, b + sections, b], [a, a + sections, b + sections]]
+    c0, c1, top = len(V) - 2, len(V) - 1, (n - 1) * sections
+    for j in range(sections):
+        F += [[c0, j, (j + 1) % sections], [c1, top + (j + 1) % sections, top + j]]
+    m = trimesh.Trimesh(V, np.array(F), process=True)
+    if m.volume < 0:
+        m.invert()
+    return m
+
+
 def noisy(mesh: trimesh.Trimesh, sigma: float, seed: int = 0) -> trimesh.Trimesh:
     rng = np.random.default_rng(seed)
     return trimesh.Trimesh(mesh.vertices + rng.normal(0.0, sigma, mesh.vertices.shape), mesh.faces, process=False)
@@ -273,6 +304,27 @@ def test_tube_outer_surface_only():
     assert fs.cylinders[0].radius == pytest.approx(0.03, rel=1e-9)
     assert fs.cylinders[0].length == pytest.approx(0.6, rel=1e-9)
     assert fs.planes == ()  # no strips of the (concave) inner wall
+
+
+def test_capsule_rail_between_domes():
+    """The rail of a capsule joins its domes smoothly; the axis-region pass still finds it."""
+    fs = extract_features(trimesh.creation.capsule(height=0.8, radius=0.03, count=[32, 32]))
+    assert len(fs.cylinders) == 1 and fs.planes == ()
+    c = fs.cylinders[0]
+    assert c.radius == pytest.approx(0.03, rel=1e-9) and angle_deg(c.axis, [0, 0, 1]) < 1e-6
+    check_ends(c, np.array([0, 0, -0.4]), np.array([0, 0, 0.4]), tol=1e-9)
+
+
+@pytest.mark.parametrize("elbow", [8, 32])
+def test_bent_tube_gives_its_two_straight_rails(elbow):
+    fs = extract_features(bent_tube(0.02, 0.6, 0.1, 0.4, elbow=elbow))
+    assert len(fs.cylinders) == 2 and fs.planes == ()
+    a, b = fs.cylinders
+    assert a.radius == pytest.approx(0.02, rel=1e-3) and b.radius == pytest.approx(0.02, rel=1e-3)
+    assert angle_deg(a.axis, [1, 0, 0]) < 0.1 and angle_deg(b.axis, [0, 1, 0]) < 0.1
+    # the straight parts end where the bend starts; a fine bend may add a few mm of it
+    check_ends(a, np.array([0, 0, 0]), np.array([0.6, 0, 0]), tol=0.01)
+    check_ends(b, np.array([0.7, 0.1, 0]), np.array([0.7, 0.5, 0]), tol=0.01)
 
 
 def test_wide_cylinder_not_reported_nor_its_facets():

@@ -25,6 +25,9 @@ Method, per environment object (all per-face work is vectorised with numpy / sci
    are not supports; they are consumed anyway, so their facets are never reported as planes.
 4. **Other regions** (smoothly joined flat and curved parts, e.g. a box with filleted edges) are
    split into exact facets (dihedral angle below ``angle_tol_deg``), and the planar ones kept.
+   Before that, their faces are grouped by local bending axis (see ``_axis_regions``) and each
+   group tried as a cylinder as in step 3: this finds a rail joined smoothly to other curved
+   surfaces (a capsule between its domes, the straight legs of a bent tube).
    Curved regions that can give neither (area < ``min_plane_area`` and extent of the face
    centroids < 0.9 ``min_cylinder_length``: knobs, bolts, small fillets) are skipped.
 5. **Merging.** Adjacent planar groups whose normals agree within ``angle_tol_deg`` and whose
@@ -46,9 +49,11 @@ vertical face, straight up); for a face within 1 deg of horizontal (where ``Z x 
 Names: ``"<object>/plane<i>"`` by area, descending, and ``"<object>/cylinder<i>"`` by length,
 descending, with objects in environment order. A bare mesh is treated as one object ``"mesh"``.
 
-Limitations: cylinders joined smoothly to other curved surfaces (a capsule's rounded ends, the
-elbow of a bent tube) are not recognised; a tessellated cylinder with facet angles at or above
-``smooth_angle_deg`` (fewer than ~10 sections) is reported as a prism of planes.
+Limitations: the elbow of a bent tube is not a support (a torus is not a cylinder); a bend with
+rings closer than 2 deg may merge into its straight legs and hide them; the fallback of steps 4
+works on exact facets, so a noisy mesh with smoothly joined parts loses them; a tessellated
+cylinder with facet angles at or above ``smooth_angle_deg`` (fewer than ~10 sections) is
+reported as a prism of planes.
 """
 
 from __future__ import annotations
@@ -286,6 +291,21 @@ def _object_features(obj: EnvironmentObject, s: ExtractionSettings
             if not consumed:
                 leftover[faces] = True
     if leftover.any():
+        # cylinders joined smoothly to other surfaces (a capsule's rail between its domes)
+        lab = _axis_regions(m, leftover, s)
+        order = np.argsort(lab, kind="stable")
+        nlab = int(lab.max()) + 1
+        starts = np.searchsorted(lab[order], np.arange(nlab + 1))
+        for c in np.flatnonzero(np.diff(starts) >= 4):
+            faces = order[starts[c]:starts[c + 1]]
+            if lab[faces[0]] < 0:
+                continue
+            consumed, feat = _fit_cylinder(m, faces, s, obj.name)
+            if feat is not None:
+                cylinders.append(feat)
+            if consumed:
+                leftover[faces] = False
+    if leftover.any():
         fine_edges = m.adj[(m.ang < math.radians(s.angle_tol_deg)) & leftover[m.adj[:, 0]]
                            & leftover[m.adj[:, 1]]]
         fine = _components(nf, fine_edges)
@@ -309,6 +329,45 @@ def _object_features(obj: EnvironmentObject, s: ExtractionSettings
     cylinders = [CylinderFeature(f"{obj.name}/cylinder{i}", obj.name, f.radius, f.p1, f.p2, f.rms_error)
                  for i, f in enumerate(cylinders)]
     return planes, cylinders
+
+
+def _axis_regions(m: _Mesh, faces_mask: np.ndarray, s: ExtractionSettings, axis_tol_deg: float = 2.0
+                  ) -> np.ndarray:
+    """Regions of faces that bend about one common local axis (label per face, -1 elsewhere).
+
+    Each curved edge (dihedral angle between ``angle_tol_deg`` and ``smooth_angle_deg``) bends
+    about ``n1 x n2``. A face's axis is the principal direction of its edges' bending axes,
+    weighted by their angles; faces bending about several directions alike (a sphere's) get none.
+    Adjacent faces join when their axes agree within ``axis_tol_deg`` and, across a curved edge,
+    the edge bends about that axis too (so a rail's faces do not join the dome at its end).
+    """
+    adj = m.adj[faces_mask[m.adj[:, 0]] & faces_mask[m.adj[:, 1]] & (m.ang < math.radians(s.smooth_angle_deg))]
+    ang = np.arccos(np.clip(np.einsum("ij,ij->i", m.N[adj[:, 0]], m.N[adj[:, 1]]), -1.0, 1.0))
+    curved = ang >= math.radians(s.angle_tol_deg)
+    ax = np.cross(m.N[adj[:, 0]], m.N[adj[:, 1]])
+    ax /= np.maximum(np.linalg.norm(ax, axis=1), 1e-300)[:, None]
+    nf = len(m.F)
+    S = np.zeros((nf, 3, 3))
+    outer = (ang[curved, None, None] * np.einsum("ei,ej->eij", ax[curved], ax[curved])).reshape(-1, 9)
+    for side in (0, 1):
+        f = adj[curved, side]
+        S += np.column_stack([np.bincount(f, outer[:, k], nf) for k in range(9)]).reshape(nf, 3, 3)
+    tr = np.trace(S, axis1=1, axis2=2)
+    has = tr > 0
+    axis = np.zeros((nf, 3))
+    if has.any():
+        w, U = np.linalg.eigh(S[has])
+        aniso = w[:, 2] / tr[has]
+        ok = np.flatnonzero(has)[aniso >= 0.6]
+        axis[ok] = U[aniso >= 0.6, :, 2]
+    good = np.linalg.norm(axis, axis=1) > 0
+    a0, a1 = axis[adj[:, 0]], axis[adj[:, 1]]
+    c = math.cos(math.radians(axis_tol_deg))
+    link = good[adj[:, 0]] & good[adj[:, 1]] & (np.abs(np.einsum("ij,ij->i", a0, a1)) >= c)
+    link &= ~curved | (np.abs(np.einsum("ij,ij->i", ax, a0)) >= c)
+    lab = _components(nf, adj[link])
+    lab = np.where(good & faces_mask, lab, -1)
+    return lab
 
 
 def _renamed_plane(f: PlanarFeature, name: str) -> PlanarFeature:
