@@ -44,13 +44,13 @@ Method, per environment object (all per-face work is vectorised with numpy / sci
 Plane frame: ``origin`` = area centroid of the bounding polygon; ``x_axis`` = the horizontal
 direction ``Z x n`` (normalised), so that ``y_axis = n x x_axis`` points up the slope (for a
 vertical face, straight up); for a face within 1 deg of horizontal (where ``Z x n`` vanishes),
-``x_axis`` is world X projected on the plane (world Y if the normal is along X).
+``x_axis`` is world X projected on the plane.
 
 Names: ``"<object>/plane<i>"`` by area, descending, and ``"<object>/cylinder<i>"`` by length,
 descending, with objects in environment order. A bare mesh is treated as one object ``"mesh"``.
 
 Limitations: the elbow of a bent tube is not a support (a torus is not a cylinder); a bend with
-rings closer than 2 deg may merge into its straight legs and hide them; the fallback of steps 4
+rings closer than 2 deg may merge into its straight legs and hide them; the fallback of step 4
 works on exact facets, so a noisy mesh with smoothly joined parts loses them; a tessellated
 cylinder with facet angles at or above ``smooth_angle_deg`` (fewer than ~10 sections) is
 reported as a prism of planes.
