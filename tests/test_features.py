@@ -363,6 +363,26 @@ def test_environment_names_order_and_determinism():
     assert isinstance(fs, FeatureSet) and len(fs) == len(fs.planes) + 2
 
 
+def test_features_move_with_the_mesh():
+    """Extraction commutes with a rigid motion (areas, normals, origins, rail axis and ends)."""
+    rail = grid_cylinder(0.02, 0.7)
+    rail.apply_translation([0.3, 0.0, 0.9])
+    mesh = trimesh.util.concatenate([table(), rail])
+    T = trimesh.transformations.random_rotation_matrix(np.random.default_rng(5).random(3))
+    T[:3, 3] = [1.5, -0.7, 0.2]
+    moved = mesh.copy()
+    moved.apply_transform(T)
+    fs0, fs1 = extract_features(mesh), extract_features(moved)
+    assert len(fs0.planes) == len(fs1.planes) == 22 and len(fs0.cylinders) == len(fs1.cylinders) == 1
+    for f in fs0.planes:
+        n, o = T[:3, :3] @ f.normal, T[:3, :3] @ f.origin + T[:3, 3]
+        match = [g for g in fs1.planes if g.normal @ n > 1 - 1e-9 and np.linalg.norm(g.origin - o) < 1e-9]
+        assert len(match) == 1 and match[0].area == pytest.approx(f.area, rel=1e-9)
+    c0, c1 = fs0.cylinders[0], fs1.cylinders[0]
+    assert c1.radius == pytest.approx(c0.radius, rel=1e-9)
+    check_ends(c1, T[:3, :3] @ c0.p1 + T[:3, 3], T[:3, :3] @ c0.p2 + T[:3, 3], tol=1e-9)
+
+
 @pytest.mark.parametrize(("kwargs", "field"), [({"angle_tol_deg": -1.0}, "angle_tol_deg"),
                                                  ({"distance_tol": 0.0}, "distance_tol"),
                                                  ({"min_plane_area": float("nan")}, "min_plane_area")])

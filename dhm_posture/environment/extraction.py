@@ -613,6 +613,8 @@ def _points_in_triangles(pts: np.ndarray, tri: np.ndarray, chunk: int = 200_000)
     res = np.zeros(len(pts), dtype=bool)
     a, b, cc = tri[:, 0], tri[:, 1], tri[:, 2]
     lo, hi = tri.min(axis=1), tri.max(axis=1)
+    # a sample point may lie on an edge between two of the triangles: count edges as inside
+    eps = 1e-12 * max(float(np.abs(tri).max()) ** 2, 1e-6)
     for i, p in enumerate(pts):
         box = np.flatnonzero(np.all((lo <= p + 1e-12) & (hi >= p - 1e-12), axis=1))
         for j in range(0, len(box), chunk):
@@ -620,8 +622,8 @@ def _points_in_triangles(pts: np.ndarray, tri: np.ndarray, chunk: int = 200_000)
             d1 = _cross2(b[k] - a[k], p - a[k])
             d2 = _cross2(cc[k] - b[k], p - b[k])
             d3 = _cross2(a[k] - cc[k], p - cc[k])
-            neg = (d1 < 0) | (d2 < 0) | (d3 < 0)
-            pos = (d1 > 0) | (d2 > 0) | (d3 > 0)
+            neg = (d1 < -eps) | (d2 < -eps) | (d3 < -eps)
+            pos = (d1 > eps) | (d2 > eps) | (d3 > eps)
             if np.any(~(neg & pos)):
                 res[i] = True
                 break
