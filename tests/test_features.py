@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import shapely
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dhm_posture.cli import main
 from dhm_posture.environment.extraction import extract_features
@@ -363,21 +365,31 @@ def test_environment_names_order_and_determinism():
     assert isinstance(fs, FeatureSet) and len(fs) == len(fs.planes) + 2
 
 
-def test_features_move_with_the_mesh():
-    """Extraction commutes with a rigid motion (areas, normals, origins, rail axis and ends)."""
-    rail = grid_cylinder(0.02, 0.7)
-    rail.apply_translation([0.3, 0.0, 0.9])
-    mesh = trimesh.util.concatenate([table(), rail])
-    T = trimesh.transformations.random_rotation_matrix(np.random.default_rng(5).random(3))
-    T[:3, 3] = [1.5, -0.7, 0.2]
-    moved = mesh.copy()
+_RAIL = grid_cylinder(0.02, 0.7)
+_RAIL.apply_translation([0.3, 0.0, 0.9])
+_PLATE = extrude(shapely.Polygon([(0, 0), (0.5, 0), (0.5, 0.4), (0, 0.4)],
+                                 [[(0.1, 0.1), (0.2, 0.1), (0.2, 0.3), (0.1, 0.3)]]), 0.02)
+_PLATE.apply_translation([0.0, 1.0, 0.5])
+_SCENE = trimesh.util.concatenate([table(), _RAIL, _PLATE])
+_SCENE_FS = extract_features(_SCENE)
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.tuples(*[st.floats(0.0, 1.0)] * 3), st.tuples(*[st.floats(-3.0, 3.0)] * 3))
+def test_features_move_with_the_mesh(rot, shift):
+    """Extraction commutes with a rigid motion (areas, normals, origins, holes, rail axis and ends)."""
+    T = trimesh.transformations.random_rotation_matrix(np.array(rot))
+    T[:3, 3] = shift
+    moved = _SCENE.copy()
     moved.apply_transform(T)
-    fs0, fs1 = extract_features(mesh), extract_features(moved)
-    assert len(fs0.planes) == len(fs1.planes) == 22 and len(fs0.cylinders) == len(fs1.cylinders) == 1
+    fs0, fs1 = _SCENE_FS, extract_features(moved)
+    # table 22 faces, plate 2 faces with a hole + 4 outer sides (0.01 m^2, 0.008 m^2)
+    assert len(fs0.planes) == len(fs1.planes) == 28 and len(fs0.cylinders) == len(fs1.cylinders) == 1
     for f in fs0.planes:
         n, o = T[:3, :3] @ f.normal, T[:3, :3] @ f.origin + T[:3, 3]
         match = [g for g in fs1.planes if g.normal @ n > 1 - 1e-9 and np.linalg.norm(g.origin - o) < 1e-9]
         assert len(match) == 1 and match[0].area == pytest.approx(f.area, rel=1e-9)
+        assert len(match[0].holes) == len(f.holes)
     c0, c1 = fs0.cylinders[0], fs1.cylinders[0]
     assert c1.radius == pytest.approx(c0.radius, rel=1e-9)
     check_ends(c1, T[:3, :3] @ c0.p1 + T[:3, 3], T[:3, :3] @ c0.p2 + T[:3, 3], tol=1e-9)
