@@ -175,7 +175,8 @@ def infer_task_load(result: PostureResult, model: HumanModel, *,
                     candidates: Sequence[str] | None = None) -> tuple[str, np.ndarray, float] | None:
     """The task load of a solver result, recovered from its equilibrium and its joint torques.
 
-    A result does not store its task. The force the body exerts on the environment follows from the
+    Results of this version store their task (``result.task``), which is used when present. For
+    older results the load is recovered: the force the body exerts on the environment follows from the
     equilibrium of the body: ``f_task = gravity + floor reaction + support forces`` (what is left
     over). The site is the one where that force reproduces ``result.torques`` best. A task moment
     cannot be recovered (it is taken as zero), nor the torsional moments of sole contacts (small).
@@ -184,6 +185,11 @@ def infer_task_load(result: PostureResult, model: HumanModel, *,
         ``(site, force exerted on the environment [N], relative torque residual)``, or ``None``
         when the leftover force is negligible (a pure reach) or the result lacks the fields.
     """
+    if result.task.get("end_effector"):   # stored by the solver (results written before it was: recovered)
+        f_task = np.asarray(result.task.get("force", [0, 0, 0]), float)
+        if np.linalg.norm(f_task) < 1e-9:
+            return None
+        return result.task["end_effector"], f_task, 0.0
     if len(result.ground_reaction_force) != 3 or not result.torques:
         return None
     bw = model.total_mass * 9.81

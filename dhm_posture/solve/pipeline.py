@@ -485,6 +485,11 @@ class PosturePredictor:
             task_position_error_m=ep, task_angle_error_deg=ea, stages=stages,
             solve_time_s=time.perf_counter() - t_start, backend=options.backend, force_model=options.force_model,
             manikin={"sex": a.sex, "stature_m": a.stature, "mass_kg": a.mass, "source": a.source},
+            task={} if task is None else {
+                "end_effector": task.end_effector, "target_position": task.target.position.tolist(),
+                "target_z_axis": None if task.target.z_axis is None else task.target.z_axis.tolist(),
+                "target_x_axis": None if task.target.x_axis is None else task.target.x_axis.tolist(),
+                "force": task.force.tolist(), "moment": task.moment.tolist()},
         )
 
 

@@ -76,6 +76,9 @@ class PostureResult:
 
     All vectors are world-frame, SI units; angles in radians unless the name says ``_deg``.
     For an infeasible result the posture fields hold the best iterate reached (for inspection).
+    ``task`` records the task solved: ``end_effector``, ``target_position``, ``target_z_axis``,
+    ``target_x_axis`` (or None), ``force`` and ``moment`` exerted by the body on the environment
+    [N, N m] (empty when there was no task).
     """
 
     status: Status
@@ -105,6 +108,7 @@ class PostureResult:
     backend: str = ""
     force_model: str = ""
     manikin: dict[str, Any] = field(default_factory=dict)
+    task: dict[str, Any] = field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
