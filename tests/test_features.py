@@ -263,13 +263,13 @@ def test_min_plane_area_drops_small_faces():
 # ---------------------------------------------------------------------------------- cylinders
 
 
-@pytest.mark.parametrize("sigma", [0.0, 0.0005])
-def test_rail_at_arbitrary_orientation(sigma):
+@pytest.mark.parametrize(("sigma", "seed"), [(0.0, 3), (0.0005, 3), (0.0005, 11), (0.0005, 17)])
+def test_rail_at_arbitrary_orientation(sigma, seed):
     r, length = 0.025, 0.9
-    T = rail_pose()
+    T = rail_pose(seed)
     rail = grid_cylinder(r, length)
     rail.apply_transform(T)
-    fs = extract_features(noisy(rail, sigma) if sigma else rail)
+    fs = extract_features(noisy(rail, sigma, seed) if sigma else rail)
     assert len(fs.cylinders) == 1
     assert fs.planes == ()  # facets are not planes, the caps (0.002 m^2) are too small
     c = fs.cylinders[0]
