@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from dhm_posture.cli import main
 from dhm_posture.environment.extraction import extract_features
 from dhm_posture.environment.features import FeatureSet
-from dhm_posture.environment.meshes import Environment, MeshError
+from dhm_posture.environment.meshes import Environment, EnvironmentObject, MeshError
 
 # ---------------------------------------------------------------------------------- generators
 
@@ -253,6 +253,15 @@ def test_filleted_prism_walls_split_from_fillets():
     assert walls == [0.18, 0.18, 0.3, 0.3]  # 0.6 x 0.3 and 1.0 x 0.3; the 3.9 mm strips are dropped
     caps = [f for f in fs.planes if abs(f.normal[2]) > 0.999]
     assert len(caps) == 2 and all(f.area == pytest.approx(poly.area, rel=1e-3) for f in caps)
+
+
+def test_unmerged_mesh_warns():
+    box = trimesh.creation.box((1, 1, 1))
+    soup = trimesh.Trimesh(box.triangles.reshape(-1, 3), np.arange(36).reshape(-1, 3), process=False)
+    env = Environment((EnvironmentObject("soup", soup),))
+    with pytest.warns(UserWarning, match="no two faces share an edge"):
+        extract_features(env)
+    assert len(extract_features(soup).planes) == 6  # Environment.from_meshes merges
 
 
 def test_min_plane_area_drops_small_faces():

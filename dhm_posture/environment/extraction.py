@@ -59,6 +59,7 @@ reported as a prism of planes.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -254,6 +255,9 @@ def _object_features(obj: EnvironmentObject, s: ExtractionSettings
                      ) -> tuple[list[PlanarFeature], list[CylinderFeature]]:
     m = _mesh_arrays(obj.mesh)
     nf = len(m.F)
+    if nf > 1 and len(m.adj) == 0:
+        warnings.warn(f"object {obj.name!r}: no two faces share an edge (vertices not merged?); load it with "
+                      "load_mesh or Environment.from_meshes, which merge them", stacklevel=3)
     smooth = _components(nf, m.adj[m.ang < math.radians(s.smooth_angle_deg)])
     nc = int(smooth.max()) + 1
     st = _group_stats(m, smooth, nc)

@@ -106,7 +106,8 @@ class EnvironmentObject:
 
     Attributes:
         name: unique object name.
-        mesh: triangle mesh in the world frame [m], Z up; treat it as read-only.
+        mesh: triangle mesh in the world frame [m], Z up, with coincident vertices merged (as
+            :func:`load_mesh` and :meth:`Environment.from_meshes` make it); treat it as read-only.
         mu: Coulomb friction coefficient of supports taken on this object [-].
     """
 
