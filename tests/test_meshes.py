@@ -58,6 +58,19 @@ def test_glb_scene_keeps_names_and_node_transforms(tmp_path):
     assert len(env.combined().faces) == sum(len(o.mesh.faces) for o in env.objects)
 
 
+def test_obj_objects_keep_names(tmp_path):
+    scene = trimesh.Scene()
+    scene.add_geometry(trimesh.creation.box((0.4, 0.4, 0.4)), geom_name="seat", node_name="seat")
+    scene.add_geometry(trimesh.creation.box((1.0, 1.0, 0.05)), geom_name="top", node_name="top",
+                       transform=trimesh.transformations.translation_matrix([2.0, 0.0, 0.0]))
+    path = tmp_path / "cell.obj"
+    scene.export(path)
+    env = Environment(tuple(load_mesh(path)))
+    assert env.names() == ["cell/seat", "cell/top"]
+    np.testing.assert_allclose(env["cell/top"].mesh.bounds, [[1.5, -0.5, -0.025], [2.5, 0.5, 0.025]], atol=1e-7)
+    assert len(env["cell/seat"].mesh.faces) == 12
+
+
 @pytest.mark.parametrize(("units", "scale"), [("mm", 1e-3), ("in", 0.0254), ("m", 1.0)])
 def test_units_scale_exactly(tmp_path, units, scale):
     ext = np.array([300.0, 500.0, 700.0]) if units == "mm" else np.array([12.0, 20.0, 30.0])

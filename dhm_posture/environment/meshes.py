@@ -14,7 +14,7 @@ Placement of a file (applied to the vertices in this order):
 So the world vertices are ``transform @ R_up @ S_units @ T_node @ v_file``.
 
 Object names: a file holding one geometry gives one object called ``name`` (default: the file
-stem). A file holding several geometries (a GLB scene, an OBJ with groups) gives one object per
+stem). A file holding several geometries (a GLB scene, an OBJ with ``o`` objects) gives one object per
 scene-graph node (sorted by node name), called ``"<name or stem>/<node name>"``; names stay
 unique across files that way. Duplicate object names in one :class:`Environment` are an error.
 
@@ -329,8 +329,10 @@ def _read(path: Path) -> trimesh.Trimesh | trimesh.Scene:
     if suffix in (".step", ".stp") and importlib.util.find_spec("cascadio") is None:
         raise MeshError("STEP import needs the optional 'cascadio' package: pip install dhm_posture[step] "
                         "(or export STL/OBJ/GLB from the CAD tool)", path=path, field="file")
+    # OBJ: one object per ``o`` statement, as CAD exporters name their parts
+    extra = {"split_objects": True, "group_material": False} if suffix == ".obj" else {}
     try:
-        loaded = trimesh.load(str(path), file_type=suffix.lstrip("."), process=False)
+        loaded = trimesh.load(str(path), file_type=suffix.lstrip("."), process=False, **extra)
     except Exception as exc:  # any parser failure is a bad file for the user
         raise MeshError(f"cannot read the file as {suffix.lstrip('.').upper()} ({type(exc).__name__}: {exc}); "
                         "re-export it", path=path, field="file") from exc
