@@ -10,5 +10,25 @@ Modules:
 """
 
 from dhm_posture.dynamics.mjcf import MjcfError, MjcfIndex, build_mujoco, convex_pieces, to_mjcf
+from dhm_posture.dynamics.trajectory import (
+    MinJerkTrajectory,
+    PoseTrajectory,
+    TrajectoryError,
+    TrajectorySamples,
+    todorov,
+    todorov_pose,
+)
 
-__all__ = ["MjcfError", "MjcfIndex", "build_mujoco", "convex_pieces", "to_mjcf"]
+__all__ = [
+    "MinJerkTrajectory",
+    "MjcfError",
+    "MjcfIndex",
+    "PoseTrajectory",
+    "TrajectoryError",
+    "TrajectorySamples",
+    "build_mujoco",
+    "convex_pieces",
+    "to_mjcf",
+    "todorov",
+    "todorov_pose",
+]
