@@ -16,8 +16,8 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/dhm-posture model --out demo_output/manikins.json
-	$(PY) examples/02_supported_push.py --out demo_output/supported_push.json
+	$(VENV)/bin/dhm-posture solve environments/a_reach_over_box.yaml -o demo_output/a_reach_over_box
+	$(VENV)/bin/dhm-posture report demo_output/a_reach_over_box -o demo_output/a_reach_over_box/report.html
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -26,6 +26,8 @@ bench: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[test,bench]"
 	$(PY) benchmarks/bench_model.py
 	$(PY) benchmarks/bench_solver.py
+	$(PY) benchmarks/bench_features.py
+	$(PY) benchmarks/bench_scenario.py
 
 clean:
 	rm -rf $(VENV) demo_output .pytest_cache

@@ -12,7 +12,8 @@ def test_readme_snippets_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) ->
     text = (Path(__file__).parent.parent / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.DOTALL)
     assert len(blocks) >= 2
-    monkeypatch.chdir(tmp_path)  # snippets may write files
+    monkeypatch.chdir(tmp_path)  # snippets may write files; they read the shipped environments
+    (tmp_path / "environments").symlink_to(Path(__file__).parent.parent / "environments")
     namespace: dict[str, object] = {}
     for block in blocks:
         exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102

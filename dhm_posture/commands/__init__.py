@@ -4,7 +4,6 @@ and ``run(args) -> int``. Register a new command by adding its module to ``COMMA
 from __future__ import annotations
 
 import importlib
-import importlib.util
 from types import ModuleType
 
 #: module names (in ``dhm_posture.commands``) in the order they are listed by ``--help``
@@ -13,6 +12,4 @@ COMMANDS: tuple[str, ...] = ("model", "urdf", "solve", "features", "schema", "re
 
 def load_commands() -> list[ModuleType]:
     """Import every registered command module."""
-    # TODO(session 2): strict once every listed command module exists
-    return [importlib.import_module(f"dhm_posture.commands.{name}") for name in COMMANDS
-            if importlib.util.find_spec(f"dhm_posture.commands.{name}") is not None]
+    return [importlib.import_module(f"dhm_posture.commands.{name}") for name in COMMANDS]
