@@ -73,7 +73,11 @@ def test_gravity_torques_with_foot_support_match_ours(male: HumanModel) -> None:
         moment = -np.cross(com - p, np.array([0.0, 0.0, -W]))
         qfrc = np.zeros(m.nv)
         mujoco.mj_applyFT(m, d, force, moment, p, idx.body("r_foot"), qfrc)
-        resid = d.qfrc_bias - qfrc
+        # inverse dynamics at rest (qacc = 0) is the same bias vector
+        d.qacc[:] = 0.0
+        mujoco.mj_inverse(m, d)
+        assert np.abs(d.qfrc_inverse - d.qfrc_bias).max() <= 1e-12 * W
+        resid = d.qfrc_inverse - qfrc
         free = slice(idx.free_dof_adr, idx.free_dof_adr + 6)
         assert np.abs(resid[free]).max() <= 1e-9 * W  # equilibrium of the floating base
         ours = male.joint_torques(q, root="r_foot", T_root=T)
@@ -240,3 +244,35 @@ def test_flat_component_is_left_out_with_a_warning() -> None:
     with pytest.warns(UserWarning, match="1 flat or degenerate"):
         pieces = convex_pieces(trimesh.util.concatenate([sheet, *two_boxes]), name="bench")
     assert len(pieces) == 2 and all(p.volume == pytest.approx(1.0) for p in pieces)
+
+
+def _geom_world_points(m, d, g: int) -> np.ndarray:
+    R = d.geom_xmat[g].reshape(3, 3)
+    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+        signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).T.reshape(-1, 3)
+        local = signs * m.geom_size[g]
+    else:
+        mid = m.geom_dataid[g]
+        local = m.mesh_vert[m.mesh_vertadr[mid]: m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
+    return d.geom_xpos[g] + local @ R.T
+
+
+def test_shipped_workstation_is_reproduced(male: HumanModel) -> None:
+    """Insert-fitting workstation (scenario e): each object's geoms span exactly the object's mesh."""
+    from pathlib import Path
+
+    from dhm_posture.scenario import load_scenario
+
+    path = Path(__file__).resolve().parents[1] / "environments" / "e_insert_fitting.yaml"
+    env = load_scenario(path).build().environment
+    m, idx = build_mujoco(male, env)
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    for obj in env:
+        geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n, o in idx.geom_objects.items()
+                 if o == obj.name]
+        assert len(geoms) == len(obj.mesh.split(only_watertight=False))
+        pts = np.vstack([_geom_world_points(m, d, g) for g in geoms])
+        assert np.abs(pts.min(axis=0) - obj.mesh.bounds[0]).max() <= 1e-6
+        assert np.abs(pts.max(axis=0) - obj.mesh.bounds[1]).max() <= 1e-6
+        assert all(m.geom_friction[g, 0] == pytest.approx(obj.mu) for g in geoms)

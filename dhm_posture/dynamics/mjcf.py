@@ -23,7 +23,10 @@ Structure (it follows :mod:`dhm_posture.model.urdf`, always rooted at the pelvis
 * a ``site`` per contact site (palm, sole, heel, ...), with its frame;
 * environment objects: every mesh is split into connected components; a component whose
   convex hull is a box becomes a ``box`` geom, any other one its convex hull as a ``mesh`` geom
-  (vertices written inline in the ``<mesh vertex=... face=...>`` asset, no files). Friction is
+  (vertices written inline in the ``<mesh vertex=... face=...>`` asset, no files). A concave
+  connected component is replaced by its hull, which fills its concavities (the inside of a
+  U-shaped fixture, say): give such parts as separate convex solids (the workstations in
+  ``environments/`` are all unions of convex solids). Friction is
   the object's ``mu``; environment geoms have ``priority=1`` so their friction is the one used
   in a contact with the body.
 
@@ -44,6 +47,7 @@ import trimesh
 
 from dhm_posture.errors import DhmPostureError
 from dhm_posture.model.human import HumanModel
+from dhm_posture.model.skeleton import Joint, Site
 
 if TYPE_CHECKING:
     import mujoco
@@ -222,7 +226,10 @@ def _box_of(hull: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray] | None:
     obb = hull.bounding_box_oriented
     if abs(obb.volume - hull.volume) > BOX_VOLUME_TOL * hull.volume:
         return None
-    return np.asarray(obb.primitive.transform, float), 0.5 * np.asarray(obb.primitive.extents, float)
+    T = np.array(obb.primitive.transform, dtype=float)
+    if np.linalg.det(T[:3, :3]) < 0:  # a box is symmetric: flip one axis to get a proper rotation
+        T[:3, 2] *= -1.0
+    return T, 0.5 * np.asarray(obb.primitive.extents, float)
 
 
 def _check_options(timestep: float, floor_mu: float, armature: float, damping: float) -> None:
@@ -263,11 +270,11 @@ def to_mjcf(model: HumanModel, *, environment: Environment | None = None, floor:
     sk = model.skeleton
     segs = {s.name: s for s in sk.segments}
     children: dict[str, list[str]] = {}
-    joint_of: dict[str, object] = {}
+    joint_of: dict[str, Joint] = {}
     for j in sk.joints:
         children.setdefault(j.parent, []).append(j.child)
         joint_of[j.child] = j
-    sites_of: dict[str, list] = {}
+    sites_of: dict[str, list[Site]] = {}
     for st in sk.sites:
         sites_of.setdefault(st.segment, []).append(st)
 
@@ -305,8 +312,8 @@ def to_mjcf(model: HumanModel, *, environment: Environment | None = None, floor:
             out.append(f'{pad}  <freejoint name="root"/>')
         else:
             j = joint_of[seg_name]
-            out.append(f'{pad}<body name="{s.name}" pos="{_f(j.offset)}">')  # type: ignore[attr-defined]
-            for i in j.dofs:  # type: ignore[attr-defined]
+            out.append(f'{pad}<body name="{s.name}" pos="{_f(j.offset)}">')
+            for i in j.dofs:
                 d = sk.dofs[i]
                 out.append(f'{pad}  <joint name="{d.name}" type="hinge" axis="{_f(d.axis)}" limited="true" '
                            f'range="{d.lower:.17g} {d.upper:.17g}" armature="{armature:.17g}" '
