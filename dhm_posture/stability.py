@@ -4,7 +4,8 @@ The optimisation problems write these conditions symbolically (``dhm_posture.sol
 this module holds the numeric versions used to report and verify results:
 
 * the base of support (BOS) is the sole rectangle of the root foot, or the convex hull of both
-  soles; the functional stability region (FSR) is the BOS corner set scaled by ``fsr_factor``
+  soles, or for a seated pelvis the seat patch (a rectangle centred on the ``pelvis_seat`` site
+  along the pelvis x and y axes, :func:`seat_patch_corners_local`); the functional stability region (FSR) is the BOS corner set scaled by ``fsr_factor``
   about the mean of the corners (Selvan & Sen 2023 sec. 2.3; factor from Holbein & Redfern 1997);
 * the ZMP of a floor reaction (force F, moment M about a floor point p0, floor normal n) is
   ``p0 + n x M / (F . n)``;
@@ -30,6 +31,8 @@ __all__ = [
     "contact_wrench_margin",
     "convex_hull_2d",
     "functional_stability_region",
+    "seat_patch_corners",
+    "seat_patch_corners_local",
     "signed_distance",
     "sole_corners_local",
     "zmp_on_floor",
@@ -46,6 +49,23 @@ def sole_corners_local(model: HumanModel, side: str) -> np.ndarray:
     half = 0.5 * model.anthropometry.dims["foot_breadth"]
     return np.array([[heel[0], -half, heel[2]], [toe[0], -half, toe[2]],
                      [toe[0], half, toe[2]], [heel[0], half, heel[2]]])
+
+
+def seat_patch_corners_local(model: HumanModel, patch: Sequence[float]) -> np.ndarray:
+    """The 4 corners of the seat contact patch in the pelvis frame [m], CCW seen from above.
+
+    The patch is a ``patch = (length along the pelvis x axis, width)`` rectangle centred on the
+    ``pelvis_seat`` site, in the site's plane (the pelvis z axis is the site's normal).
+    """
+    c = np.asarray(model.site("pelvis_seat").position, float)
+    hl, hb = 0.5 * float(patch[0]), 0.5 * float(patch[1])
+    return c + np.array([[-hl, -hb, 0.0], [hl, -hb, 0.0], [hl, hb, 0.0], [-hl, hb, 0.0]])
+
+
+def seat_patch_corners(model: HumanModel, T_pelvis: np.ndarray, patch: Sequence[float]) -> np.ndarray:
+    """World corners (4 x 3) [m] of the seat patch for the pelvis pose ``T_pelvis`` (4x4)."""
+    T = np.asarray(T_pelvis, float)
+    return (T[:3, :3] @ seat_patch_corners_local(model, patch).T).T + T[:3, 3]
 
 
 def convex_hull_2d(points: np.ndarray) -> np.ndarray:

@@ -26,12 +26,13 @@ from dhm_posture.stability import (
     contact_wrench_margin,
     convex_hull_2d,
     functional_stability_region,
+    seat_patch_corners,
     signed_distance,
     sole_corners_local,
     zmp_on_floor,
 )
 
-__all__ = ["PosturePredictor", "predict_posture", "root_pose"]
+__all__ = ["PosturePredictor", "predict_posture", "root_pose", "seat_root_pose"]
 
 _G = float(-GRAVITY[2])  # [m/s^2], the model's gravity
 _STARTS: tuple[dict[str, float], ...] = (
@@ -47,8 +48,62 @@ _STARTS: tuple[dict[str, float], ...] = (
 )
 
 
+#: leg angles [deg] of the nominal seated posture (thighs and shanks at right angles)
+_SEATED_LEGS: dict[str, float] = {"r_hip_flexion": 90, "l_hip_flexion": 90, "r_knee_flexion": 90,
+                                  "l_knee_flexion": 90}
+
+
+def _seated_presets() -> tuple[dict[str, float], ...]:
+    """The starting postures for a seated stance: the standing ones with seated legs."""
+    return tuple({**{k: v for k, v in pre.items() if "hip" not in k and "knee" not in k and "ankle" not in k},
+                  **_SEATED_LEGS} for pre in _STARTS)
+
+
+def seated_nominal_q(model: HumanModel) -> np.ndarray:
+    """Joint angles [rad] of the nominal seated posture: hips and knees flexed 90 deg, all else zero."""
+    q = np.zeros(model.n_dof)
+    for name, deg in _SEATED_LEGS.items():
+        q[model.dof_index(name)] = math.radians(deg)
+    return q
+
+
+def _seat_axes(seat: PlanarRegion) -> tuple[np.ndarray, np.ndarray]:
+    """In-plane unit vectors of facing yaw psi = 0 (world +x projected on the seat) and psi = 90 deg."""
+    n = seat.normal
+    a = np.array([1.0, 0.0, 0.0]) - n * n[0]
+    a /= np.linalg.norm(a)
+    return a, np.cross(n, a)
+
+
+def seat_root_pose(model: HumanModel, seat: PlanarRegion, uv: Sequence[float], psi: float) -> np.ndarray:
+    """World pose of the pelvis seated at seat parameters ``uv`` [m] facing yaw ``psi`` [rad].
+
+    The ``pelvis_seat`` site lies on the seat point with its z axis against the seat normal and
+    its x axis along ``cos(psi) a + sin(psi) b`` (``a``: world +x projected on the seat, ``b`` =
+    normal x a); the same expression the seated problems use symbolically.
+    """
+    o, R_t = seat.frame(np.asarray(uv, float))
+    a, b = _seat_axes(seat)
+    ex = math.cos(psi) * a + math.sin(psi) * b
+    ez = -R_t[:, 2]
+    T_site = np.eye(4)
+    T_site[:3, :3] = np.column_stack([ex, np.cross(ez, ex), ez])
+    T_site[:3, 3] = o
+    st = model.site("pelvis_seat")
+    T_s = np.eye(4)
+    T_s[:3, :3] = np.array(st.rotation)
+    T_s[:3, 3] = st.position
+    return T_site @ np.linalg.inv(T_s)
+
+
 def root_pose(model: HumanModel, stance: Stance) -> np.ndarray:
-    """World pose of the stance's root foot: the neutral stance moved by ``position``/``yaw``/floor."""
+    """World pose of the stance's root: the neutral stance moved by ``position``/``yaw``/floor.
+
+    For a seated stance the root pose is a decision variable; this returns its nominal value, the
+    pelvis seated on the centre of the seat facing ``yaw``.
+    """
+    if stance.seated:
+        return seat_root_pose(model, stance.seat, stance.seat.param_center(), stance.yaw)  # type: ignore[arg-type]
     c, s = math.cos(stance.yaw), math.sin(stance.yaw)
     place = np.array([[c, -s, 0, stance.position[0]], [s, c, 0, stance.position[1]],
                       [0, 0, 1, stance.floor_height], [0, 0, 0, 1.0]])
@@ -84,9 +139,28 @@ class PosturePredictor:
         sites = [c.site for c in supports]
         if len(set(sites)) != len(sites):
             raise TaskDefinitionError(f"supports: each body site can take one support; got {sites}")
+        out = list(supports)
+        if stance.seated:
+            if "pelvis_seat" in sites:
+                raise TaskDefinitionError("supports: pelvis_seat is the root (primary support) of a seated stance")
+            if stance.feet_on_floor:
+                for side in ("r", "l"):
+                    if f"{side}_sole" in sites:
+                        raise TaskDefinitionError(
+                            f"supports: {side}_sole stands on the floor in a seated stance with feet_on_floor; "
+                            "use Stance(kind='seated', feet_on_floor=False) to put the feet elsewhere")
+                T = root_pose(m, stance)
+                soles = m.site_poses(seated_nominal_q(m), root="pelvis", T_root=T)
+                x_dir = [math.cos(stance.yaw), math.sin(stance.yaw), 0]
+                for k, side in enumerate(("r", "l")):
+                    c = soles[f"{side}_sole"][:3, 3].copy()
+                    c[2] = stance.floor_height   # the feet of the nominal seated posture, dropped on the floor
+                    floor = PlanarRegion.rectangle(f"floor_{side}", c, [0, 0, 1], x_dir, stance.free_foot_region,
+                                                   mu=stance.mu)
+                    out.insert(k, SupportContact(f"{side}_sole", floor, area_contact=True))
+            return tuple(out)
         if f"{stance.root_foot}_sole" in sites:
             raise TaskDefinitionError(f"supports: {stance.root_foot}_sole is the root (primary support)")
-        out = list(supports)
         if stance.both_feet:
             other = f"{stance.other_foot}_sole"
             if other in sites:
@@ -110,6 +184,14 @@ class PosturePredictor:
         p[P["mu_floor"]] = stance.mu
         p[P["fsr"]] = stance.fsr_factor
         p[P["lambda_max"]] = lambda_max
+        if stance.seated:
+            seat = stance.seat
+            p[P["seat_geom"]] = seat.geometry_vector()  # type: ignore[union-attr]
+            p[P["seat_ab"]] = np.concatenate(_seat_axes(seat))  # type: ignore[arg-type]
+            p[P["seat_patch"]] = stance.seat_patch
+            p[P["mu_seat"]] = seat.mu  # type: ignore[union-attr]
+            # the nominal posture of the joint-deviation term is the seated one (thighs and shanks at 90 deg)
+            p[P["q_nom"]] = seated_nominal_q(self.model)
         w = options.weights
         p[P["weights"]] = [w.w1, w.w2, w.w3, w.w4, w.w5, w.w6, w.w7, w.w8, w.w_reg, w.w_reg_stability]
         if task is not None:
@@ -140,7 +222,7 @@ class PosturePredictor:
             p[P[f"ko{j}"]] = v
         return p
 
-    def _bounds(self, prob: PostureProblem, supports: tuple[SupportContact, ...],
+    def _bounds(self, prob: PostureProblem, supports: tuple[SupportContact, ...], stance: Stance,
                 rom: bool = True) -> tuple[np.ndarray, np.ndarray]:
         m, X = self.model, prob.X
         bw = m.total_mass * _G
@@ -159,6 +241,10 @@ class PosturePredictor:
         if "w" in X:
             lb[X["w"]], ub[X["w"]] = 0.0, 1.0
             lb[X["e"]], ub[X["e"]] = 0.0, 0.0
+        if "root" in X:
+            lo, hi = stance.seat.param_bounds()  # type: ignore[union-attr]
+            lb[X["root"]] = [lo[0], lo[1], stance.yaw - 0.5 * math.pi]
+            ub[X["root"]] = [hi[0], hi[1], stance.yaw + 0.5 * math.pi]
         lb[X["s"]], ub[X["s"]] = 0.0, 0.0
         return lb, ub
 
@@ -179,6 +265,8 @@ class PosturePredictor:
             x[X[f"f{i}"]] = force_initial(prob.force_model, min(share, c.max_force) / bw)
         if "w" in X:
             x[X["w"]] = 1.0 / 8
+        if "root" in X:
+            x[X["root"]] = [*stance.seat.param_center(), stance.yaw]  # type: ignore[union-attr]
         return x
 
     # ------------------------------------------------------------------ solve
@@ -206,7 +294,7 @@ class PosturePredictor:
             m.segment(ko.segment)
         keep_out = tuple(keep_out)
         p = self._params(prob, stance, task, sup, options, options.lambda_max, keep_out)
-        lbx, ubx = self._bounds(prob, sup)
+        lbx, ubx = self._bounds(prob, sup, stance)
         X = prob.X
         starts: list[np.ndarray] = []
         if initial is not None:
@@ -214,7 +302,7 @@ class PosturePredictor:
         key = prob.key
         if options.warm_start and key in self._last_x:
             starts.append(self._last_x[key][X["q"]])
-        for preset in _STARTS:
+        for preset in (_seated_presets() if stance.seated else _STARTS):
             q = np.zeros(m.n_dof)
             for name, deg in preset.items():
                 q[m.dof_index(name)] = math.radians(deg)
@@ -250,7 +338,7 @@ class PosturePredictor:
         else:
             s1 = best1[0]  # type: ignore[index]
             err_p, err_a = self._kin_errors(prob, s1.x, p, task, sup)
-            lbw, ubw = self._bounds(prob, sup, rom=False)
+            lbw, ubw = self._bounds(prob, sup, stance, rom=False)
             x0 = s1.x.copy()
             lbw[fixed], ubw[fixed] = x0[fixed], x0[fixed]
             sw = prob.solve_stage("ik", x0, p, lbw, ubw)
@@ -290,12 +378,20 @@ class PosturePredictor:
             zmp_bad = float(np.max(rows[0:5])) > 1e-5 or ("e" in X and float(
                 np.max(np.abs(s2.x[X["e"]][0:2] - s2.x[X["e"]][2:4]))) > 1e-5)
             if not zmp_bad and float(np.max(rows[5:8])) > 1e-5:
-                why, code = ("friction: the ground reaction needed for balance lies outside the floor's friction "
-                             f"cone (mu = {stance.mu:g}) or exceeds its torsional friction"), "friction"
+                if stance.seated:
+                    why = ("friction: the seat reaction needed for balance lies outside the seat's friction cone "
+                           f"(mu = {stance.seat.mu:g}) or exceeds its torsional friction")  # type: ignore[union-attr]
+                else:
+                    why = ("friction: the ground reaction needed for balance lies outside the floor's friction "
+                           f"cone (mu = {stance.mu:g}) or exceeds its torsional friction")
+                code = "friction"
             elif s2.max_violation > 1e-6:
                 why, code = ("friction: no support forces inside their friction cones can hold the posture "
                              "(constraint violation "
                              f"{s2.max_violation:.2e})"), "friction"
+            elif stance.seated:
+                why, code = ("unstable: no posture meeting the targets keeps the seat's centre of pressure inside "
+                             "the seat patch (the functional stability region of the seated pelvis)"), "unstable"
             else:
                 why, code = ("unstable: no posture meeting the targets keeps the ZMP inside the functional "
                              "stability region"), "unstable"
@@ -425,12 +521,20 @@ class PosturePredictor:
         F = ev["floor_force"].ravel()
         M0 = ev["floor_moment"].ravel()
         p0 = ev["floor_point"].ravel()
-        zmp = zmp_on_floor(F, M0, p0)
-        free_moment = float(M0[2] - np.cross(zmp - p0, F)[2]) if np.all(np.isfinite(zmp)) else float("nan")
-        Troot = np.asarray(root_pose(m, stance))
-        root_corners = (Troot[:3, :3] @ sole_corners_local(m, stance.root_foot).T).T + Troot[:3, 3]
+        if stance.seated:
+            n_root = stance.seat.normal  # type: ignore[union-attr]
+            Troot = np.asarray(ev["T_root"])
+            root_corners = seat_patch_corners(m, Troot, stance.seat_patch)
+            mu_root = stance.seat.mu  # type: ignore[union-attr]
+        else:
+            n_root = np.array([0.0, 0.0, 1.0])
+            Troot = np.asarray(root_pose(m, stance))
+            root_corners = (Troot[:3, :3] @ sole_corners_local(m, stance.root_foot).T).T + Troot[:3, 3]
+            mu_root = stance.mu
+        zmp = zmp_on_floor(F, M0, p0, n_root)
+        free_moment = float((M0 - np.cross(zmp - p0, F)) @ n_root) if np.all(np.isfinite(zmp)) else float("nan")
         corners = [root_corners]
-        if stance.both_feet:
+        if stance.standing_on_both_feet:
             Tf = Tseg[:, 4 * m.segment_index(stance.other_foot + "_foot"):][:, :4]
             corners.append((Tf[:3, :3] @ sole_corners_local(m, stance.other_foot).T).T + Tf[:3, 3])
         allc = np.vstack(corners)
@@ -444,17 +548,17 @@ class PosturePredictor:
         if task is not None:
             so = np.asarray(ev["T_sites"])[:3, 4 * m.site_index(task.end_effector) + 3]
             task_w = np.concatenate([-task.force, -task.moment + np.cross(so, -task.force)])
-        root_patch = ContactPatch(stance.root, root_corners, np.array([0.0, 0, 1]), stance.mu)
+        root_patch = ContactPatch(stance.root, root_corners, n_root, mu_root)
         eq_margin = contact_wrench_margin([root_patch, *patches], -(grav + task_w), bw)
         # equilibrium residual: gravity + task + SRFs + floor reaction at the ZMP with its free moment
         total = grav + task_w
         for cr in contacts:
-            if cr.site.endswith("_sole") and stance.both_feet and cr.site[0] == stance.other_foot:
+            if cr.site.endswith("_sole") and stance.standing_on_both_feet and cr.site[0] == stance.other_foot:
                 continue  # counted in the floor reaction
             fv = np.asarray(cr.force)
             total = total + np.concatenate([fv, np.cross(cr.position, fv)])
         if np.all(np.isfinite(zmp)):
-            total = total + np.concatenate([F, np.cross(zmp, F) + [0, 0, free_moment]])
+            total = total + np.concatenate([F, np.cross(zmp, F) + free_moment * n_root])
         residual = float(np.max(np.abs(total)) / bw)
         # task errors
         ep = ea = float("nan")

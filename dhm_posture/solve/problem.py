@@ -10,7 +10,12 @@ Decision variables (one layout for all stages; each stage optimises a subset, th
 parameters of its NLP). Support forces and free moments are in units of body weight (and body
 weight x 1 m), which keeps all variables of order one:
 ``x = [q (n_dof) | per support: surface params (2), force (3), CoP (2, area contacts only) |
-hull weights (8, both-feet stance only)]``.
+hull weights (8, both-feet stance only) | seat params (u, v, psi) (seated stance only) | slacks]``.
+
+Seated stance: the root is the pelvis and its pose is an expression of the seat variables,
+``T_root = T_seat(u, v, psi) inv(T_pelvis_seat)``: the ``pelvis_seat`` site on the seat point,
+its z axis against the seat normal, turned by psi about the normal. The stability rows are those
+of the root foot with the seat plane for the floor and the seat patch for the sole.
 
 Stability, in the multiplied-out form that needs no division by the normal force: with the root
 reaction (F, M about a floor point p0), the ZMP z satisfies ``F_v (z - p0) = n x M``; a half-plane
@@ -76,8 +81,9 @@ def structure_key(model: HumanModel, stance: Stance, task: Task | None, supports
     """Everything that fixes the shape of the NLPs (numbers excluded)."""
     t = None if task is None else (task.end_effector, task.target.z_axis is not None, task.target.x_axis is not None)
     s = tuple((c.site, c.surface.structure_key(), bool(c.area_contact)) for c in supports)
-    return (id(model), stance.both_feet, stance.root_foot, t, s, options.force_model, options.backend,
-            options.max_iter, options.verbose, options.jit, options.keep_out_slots)
+    seat = stance.seat.structure_key() if stance.seat is not None else None
+    return (id(model), stance.kind, seat, stance.both_feet, stance.root_foot, t, s, options.force_model,
+            options.backend, options.max_iter, options.verbose, options.jit, options.keep_out_slots)
 
 
 @dataclass(frozen=True)
@@ -110,7 +116,8 @@ class PostureProblem:
         self.supports = supports
         for c in supports:
             model.site(c.site)
-        self.both_feet = stance.both_feet
+        self.seated = stance.seated
+        self.both_feet = stance.standing_on_both_feet
         self.root = stance.root
         self.root_side = stance.root_foot
         self.other_side = stance.other_foot
@@ -131,6 +138,8 @@ class PostureProblem:
         if self.both_feet:
             X.add("w", 8)
             X.add("e", 4)      # stage-2 slacks (+/-) of the ZMP-in-hull equality (fixed to 0 in stage 3)
+        if self.seated:
+            X.add("root", 3)   # seat parameters (u, v) [m] and facing yaw psi [rad] of the pelvis_seat site
         X.add("s", N_STAB)     # stage-2 slacks of the stability inequalities (fixed to 0 in stage 3)
         self.X = X
         P = Layout()
@@ -149,6 +158,11 @@ class PostureProblem:
         for i, c in enumerate(supports):
             P.add(f"geom{i}", c.surface.n_geometry())
             P.add(f"mu{i}", 1)
+        if self.seated:
+            P.add("seat_geom", stance.seat.n_geometry())  # type: ignore[union-attr]
+            P.add("seat_ab", 6)     # in-plane unit vectors: psi = 0 and psi = 90 deg facing directions
+            P.add("seat_patch", 2)  # patch length (pelvis x) and width [m]
+            P.add("mu_seat", 1)
         self.n_keep_out = options.keep_out_slots
         n_seg = len(model.segment_names)
         for j in range(self.n_keep_out):
@@ -158,7 +172,25 @@ class PostureProblem:
         x = ca.SX.sym("x", X.size)
         p = ca.SX.sym("p", P.size)
         q = x[X["q"]]
-        T = ca.reshape(p[P["T_root"]], 4, 4)
+        g_region: list[ca.SX] = []
+        if self.seated:
+            seat = stance.seat
+            xr = x[X["root"]]
+            o_seat, R_seat, seat_region = PlanarRegion.symbolic_frame(
+                p[P["seat_geom"]], xr[0:2], seat.polygon.shape[0])  # type: ignore[union-attr]
+            g_region.append(seat_region)
+            n_seat = R_seat[:, 2]
+            ab = p[P["seat_ab"]]
+            e_x = ca.cos(xr[2]) * ab[0:3] + ca.sin(xr[2]) * ab[3:6]
+            e_z = -n_seat
+            R_E = ca.horzcat(e_x, ca.cross(e_z, e_x), e_z)     # pelvis_seat site frame in the world
+            st_seat = model.site("pelvis_seat")
+            R_s = ca.DM(np.array(st_seat.rotation))
+            p_s = ca.DM(st_seat.position)
+            R_root = ca.mtimes(R_E, R_s.T)
+            T = ca.vertcat(ca.horzcat(R_root, o_seat - ca.mtimes(R_root, p_s)), ca.DM([[0, 0, 0, 1]]))
+        else:
+            T = ca.reshape(p[P["T_root"]], 4, 4)
         h = p[P["floor_h"]]
         w = p[P["weights"]]
         w1, w2, w3, w4, w5, w6, w7, w8, wreg, wreg2 = (w[k] for k in range(10))
@@ -180,7 +212,6 @@ class PostureProblem:
         cols = [ca.SX.zeros(6, 1) for _ in names]
         z1_terms = []
         res_terms: list[ca.SX] = []   # the same violations as a residual vector (for the LM pre-solve)
-        g_region: list[ca.SX] = []
         g_kin_eq: list[ca.SX] = []
         g_kin_ineq: list[ca.SX] = []   # <= 0
         g_fric: list[ca.SX] = []       # <= 0
@@ -268,25 +299,39 @@ class PostureProblem:
         # ------------------------------------------------------------ stability
         F_r, M_r = rw[0:3], rw[3:6]
         p_r = T[0:3, 3]
-        p0 = ca.vertcat(p_r[0], p_r[1], h)
+        if self.seated:
+            # the seat reaction about the seat point under the pelvis_seat site, on the seat plane
+            p0 = o_seat
+            n_r = n_seat
+            ex_r, ey_r = R_E[:, 0], R_E[:, 1]
+            L, B = p[P["seat_patch"]][0], p[P["seat_patch"]][1]
+            cx = 0.0
+            ref = o_seat    # the patch is centred on the pelvis_seat site
+            mu_f = p[P["mu_seat"]]
+        else:
+            p0 = ca.vertcat(p_r[0], p_r[1], h)
+            n_r = ca.DM([0.0, 0.0, 1.0])
+            R_root = T[0:3, 0:3]
+            ex_r, ey_r = R_root[:, 0], R_root[:, 1]
+            sl = sole_local[self.root_side]
+            cx = 0.5 * (sl[0, 0] + sl[1, 0])
+            L = sl[1, 0] - sl[0, 0]
+            B = sl[2, 1] - sl[1, 1]
+            ref = p_r       # the sole rectangle is given in the root foot frame
+            mu_f = p[P["mu_floor"]]
         M0 = M_r + ca.cross(p_r - p0, F_r)
-        Fv = F_r[2]
-        Z = ca.vertcat(-M0[1], M0[0])      # = Fv (z - p0)_xy
-        R_root = T[0:3, 0:3]
-        sl = sole_local[self.root_side]
-        cx = 0.5 * (sl[0, 0] + sl[1, 0])
-        L = sl[1, 0] - sl[0, 0]
-        B = sl[2, 1] - sl[1, 1]
+        Fv = ca.dot(F_r, n_r)
+        # Fv (z - p0) = n x M0 for the point z of the support plane with no tipping moment (ZMP / CoP)
+        Zw0 = ca.cross(n_r, M0)
 
         def in_root_rect(scale: ca.SX | float) -> ca.SX:
-            # Fv * (z - p_r) in the root foot frame (x, y), z on the floor
-            Zw = ca.vertcat(Z, 0) + Fv * (p0 - p_r)
-            Zl = ca.mtimes(R_root.T, Zw)
+            # Fv * (z - ref) along the root's patch axes (x, y), z on the support plane
+            Zw = Zw0 + Fv * (p0 - ref)
+            Zl = ca.vertcat(ca.dot(ex_r, Zw), ca.dot(ey_r, Zw))
             return ca.vertcat(Zl[0] - Fv * cx - scale * 0.5 * L * Fv, -(Zl[0] - Fv * cx) - scale * 0.5 * L * Fv,
                               Zl[1] - scale * 0.5 * B * Fv, -Zl[1] - scale * 0.5 * B * Fv)
 
         fsr = p[P["fsr"]]
-        mu_f = p[P["mu_floor"]]
         g_stab: list[ca.SX] = []       # <= 0 (minus slack), scaled to [m] or dimensionless
         g_stab_eq: list[ca.SX] = []
         slack = x[X["s"]]
@@ -320,11 +365,11 @@ class PostureProblem:
             reg_extra = ca.SX(0)
             self.zmp_total_expr = (F_r, M0, p0)
         # root reaction: unilateral, friction cone, torsional friction
-        Fh2 = F_r[0] ** 2 + F_r[1] ** 2
+        Fh2 = ca.sumsqr(F_r - Fv * n_r)
         g_stab.append(-Fv / bw)
         g_stab.append((Fh2 - (mu_f * Fv) ** 2) / bw**2)
-        rho = (2.0 / 3.0) * math.sqrt(L * B / math.pi)
-        FvMv = Fv * M0[2] - (Z[0] * F_r[1] - Z[1] * F_r[0])
+        rho = (2.0 / 3.0) * ca.sqrt(L * B / math.pi) if self.seated else (2.0 / 3.0) * math.sqrt(L * B / math.pi)
+        FvMv = Fv * ca.dot(M0, n_r) - ca.dot(ca.cross(Zw0, F_r), n_r)
         g_stab.append((FvMv - mu_f * rho * Fv**2) / (bw**2 * rho))
         g_stab.append((-FvMv - mu_f * rho * Fv**2) / (bw**2 * rho))
         stab_rows = ca.vertcat(*g_stab)
@@ -378,6 +423,8 @@ class PostureProblem:
         # variables each stage optimises; the others enter its NLP as parameters
         free = {stage: np.zeros(X.size, bool) for stage in STAGES}
         free["ik"][X["q"]] = True
+        if self.seated:
+            free["ik"][X["root"]] = True
         for i in range(len(supports)):
             free["ik"][X[f"p{i}"]] = True
         free["stability"][:] = True
@@ -420,7 +467,7 @@ class PostureProblem:
                 "T_sites": Tsites, "T_segments": Tsegs, "com": fn.com(q, T),
                 "floor_force": self.zmp_total_expr[0], "floor_moment": self.zmp_total_expr[1],
                 "floor_point": self.zmp_total_expr[2], "strength": g_strength, "stab_in": stab_rows,
-                "stab_eq": stab_eq, "keep_out": keep}
+                "stab_eq": stab_eq, "keep_out": keep, "T_root": T}
         for i, (fw, cw) in enumerate(self.support_force_exprs):
             outs[f"srf{i}"] = fw
             outs[f"cop{i}"] = cw

@@ -166,28 +166,48 @@ class KeepOut:
         object.__setattr__(self, "offset", float(self.offset))
 
 
+#: largest tilt of a seat from the horizontal [deg] (the seated stability rows assume a level seat)
+SEAT_MAX_TILT_DEG = 1.0
+
+
 @dataclass(frozen=True)
 class Stance:
-    """The primary support: one foot, or both feet, on a horizontal floor.
+    """The primary support: one foot or both feet on a horizontal floor, or the pelvis on a seat.
 
-    The root of the kinematic tree is the foot ``root_foot`` (``"r"`` or ``"l"``), placed flat on
-    the floor as in the neutral stance translated by ``position`` and turned by ``yaw`` about z.
-    With ``both_feet`` the other foot is an auxiliary floor support whose placement is optimised
-    within ``free_foot_region`` (a rectangle, [m], centred on its neutral placement) and whose
-    centre of pressure is free within its sole; the base of support is then the convex hull of
-    both soles.
+    **Standing** (``kind="standing"``, the default): the root of the kinematic tree is the foot
+    ``root_foot`` (``"r"`` or ``"l"``), placed flat on the floor as in the neutral stance translated
+    by ``position`` and turned by ``yaw`` about z. With ``both_feet`` the other foot is an auxiliary
+    floor support whose placement is optimised within ``free_foot_region`` (a rectangle, [m],
+    centred on its neutral placement) and whose centre of pressure is free within its sole; the
+    base of support is then the convex hull of both soles.
+
+    **Seated** (``kind="seated"``): the root is the pelvis. Its ``pelvis_seat`` site lies on
+    ``seat`` (a horizontal :class:`~dhm_posture.contact.PlanarRegion`) at surface parameters
+    (u, v) and facing yaw psi, all three decision variables (psi within +/- 90 deg of ``yaw``).
+    The seat reaction's centre of pressure must lie in the seat patch (a ``seat_patch`` rectangle
+    centred on the ``pelvis_seat`` site, along the pelvis x and y axes) scaled by ``fsr_factor``;
+    it is unilateral, inside the seat's friction cone (the seat's ``mu``) and its free moment is
+    bounded by torsional friction. With ``feet_on_floor`` both soles are auxiliary area supports on
+    the floor (z = ``floor_height``, friction ``mu``), each within a ``free_foot_region``
+    rectangle in front of the seat. ``both_feet``, ``root_foot`` and ``position`` are not used.
 
     Attributes:
-        both_feet: stand on both feet (True) or on ``root_foot`` only.
-        root_foot: ``"r"`` or ``"l"``.
-        position: (x, y) offset of the neutral placement [m].
-        yaw: rotation about the vertical [rad].
+        both_feet: stand on both feet (True) or on ``root_foot`` only (standing).
+        root_foot: ``"r"`` or ``"l"`` (standing).
+        position: (x, y) offset of the neutral placement [m] (standing; must stay (0, 0) when seated).
+        yaw: rotation about the vertical [rad]: of the stance, or the nominal facing of a seated pelvis.
         floor_height: z of the floor [m].
         mu: floor friction coefficient.
-        fsr_factor: the functional stability region is the base of support scaled about its
-            centre by this factor. Default 0.89: the usable share of the maximal centre-of-gravity
-            excursion while holding a load (Holbein & Redfern 1997).
-        free_foot_region: (length along x, width) of the region the other foot may stand in [m].
+        fsr_factor: the functional stability region is the base of support (the seat patch when
+            seated) scaled about its centre by this factor. Default 0.89: the usable share of the
+            maximal centre-of-gravity excursion while holding a load (Holbein & Redfern 1997).
+        free_foot_region: (length along x, width) of the region a free foot may stand in [m].
+        kind: ``"standing"`` or ``"seated"``.
+        seat: the seat surface (seated only); its normal within 1 deg of +z.
+        feet_on_floor: seated with both soles on the floor (True) or with the legs free.
+        seat_patch: (length along the pelvis x axis, width) of the seat contact patch [m]; the
+            default 0.30 x 0.30 m is roughly the buttock-thigh area that carries a seated person
+            (an assumption of this library, not a value from the paper).
     """
 
     both_feet: bool = True
@@ -198,6 +218,10 @@ class Stance:
     mu: float = 0.5
     fsr_factor: float = 0.89
     free_foot_region: tuple[float, float] = (0.40, 0.30)
+    kind: Literal["standing", "seated"] = "standing"
+    seat: PlanarRegion | None = None
+    feet_on_floor: bool = True
+    seat_patch: tuple[float, float] = (0.30, 0.30)
 
     def __post_init__(self) -> None:
         if self.root_foot not in ("r", "l"):
@@ -210,11 +234,49 @@ class Stance:
             raise TaskDefinitionError("stance.position must be two finite numbers (x, y) [m]")
         if not all(float(s) > 0 for s in self.free_foot_region):
             raise TaskDefinitionError("stance.free_foot_region must be two positive lengths [m]")
+        if not math.isfinite(float(self.yaw)):
+            raise TaskDefinitionError(f"stance.yaw={self.yaw!r} must be a finite angle [rad]")
+        if self.kind not in ("standing", "seated"):
+            raise TaskDefinitionError(f"stance.kind={self.kind!r} must be 'standing' or 'seated'")
+        if self.kind == "standing":
+            if self.seat is not None:
+                raise TaskDefinitionError("stance.seat is only used with kind='seated'; give "
+                                          "Stance(kind='seated', seat=...) to sit, or drop the seat")
+            return
+        if self.seat is None:
+            raise TaskDefinitionError("stance.seat is required for kind='seated': give a horizontal PlanarRegion")
+        if not isinstance(self.seat, PlanarRegion):
+            raise TaskDefinitionError(f"stance.seat must be a PlanarRegion (a flat seat), got "
+                                      f"{type(self.seat).__name__}")
+        tilt = math.degrees(math.acos(min(1.0, float(self.seat.normal[2]))))
+        if tilt > SEAT_MAX_TILT_DEG:
+            raise TaskDefinitionError(
+                f"stance.seat {self.seat.name!r}: its normal is {tilt:.2f} deg from +z; a seat must be "
+                f"horizontal (within {SEAT_MAX_TILT_DEG:g} deg) with its normal pointing up; model a "
+                "tilted or upright surface as a SupportContact instead")
+        if tuple(float(v) for v in self.position) != (0.0, 0.0):
+            raise TaskDefinitionError("stance.position places a standing manikin; a seated one is placed by "
+                                      "stance.seat (leave position at (0, 0))")
+        if len(self.seat_patch) != 2 or not all(math.isfinite(float(s)) and float(s) > 0 for s in self.seat_patch):
+            raise TaskDefinitionError(f"stance.seat_patch={self.seat_patch!r} must be two positive lengths "
+                                      "(along the pelvis x axis, width) [m]")
+        if not isinstance(self.feet_on_floor, bool):
+            raise TaskDefinitionError(f"stance.feet_on_floor={self.feet_on_floor!r} must be True or False")
+
+    @property
+    def seated(self) -> bool:
+        """True for a seated stance (pelvis root)."""
+        return self.kind == "seated"
+
+    @property
+    def standing_on_both_feet(self) -> bool:
+        """True for a standing stance on both feet (the other foot is an auxiliary floor support)."""
+        return self.kind == "standing" and self.both_feet
 
     @property
     def root(self) -> str:
         """Root segment name."""
-        return f"{self.root_foot}_foot"
+        return "pelvis" if self.seated else f"{self.root_foot}_foot"
 
     @property
     def other_foot(self) -> str:
