@@ -20,7 +20,15 @@ from dhm_posture.model.human import HumanModel
 from dhm_posture.model.statics import GRAVITY
 from dhm_posture.solve.problem import PostureProblem, StageSolution, structure_key
 from dhm_posture.solve.result import ContactResult, PostureResult, StageResult
-from dhm_posture.solve.task import KeepOut, SolverOptions, Stance, SupportContact, Task, TaskDefinitionError
+from dhm_posture.solve.task import (
+    KeepOut,
+    SolverOptions,
+    Stance,
+    SupportContact,
+    Task,
+    TaskDefinitionError,
+    seat_axes,
+)
 from dhm_posture.stability import (
     ContactPatch,
     contact_wrench_margin,
@@ -67,14 +75,6 @@ def seated_nominal_q(model: HumanModel) -> np.ndarray:
     return q
 
 
-def _seat_axes(seat: PlanarRegion) -> tuple[np.ndarray, np.ndarray]:
-    """In-plane unit vectors of facing yaw psi = 0 (world +x projected on the seat) and psi = 90 deg."""
-    n = seat.normal
-    a = np.array([1.0, 0.0, 0.0]) - n * n[0]
-    a /= np.linalg.norm(a)
-    return a, np.cross(n, a)
-
-
 def seat_root_pose(model: HumanModel, seat: PlanarRegion, uv: Sequence[float], psi: float) -> np.ndarray:
     """World pose of the pelvis seated at seat parameters ``uv`` [m] facing yaw ``psi`` [rad].
 
@@ -83,7 +83,7 @@ def seat_root_pose(model: HumanModel, seat: PlanarRegion, uv: Sequence[float], p
     normal x a); the same expression the seated problems use symbolically.
     """
     o, R_t = seat.frame(np.asarray(uv, float))
-    a, b = _seat_axes(seat)
+    a, b = seat_axes(seat)
     ex = math.cos(psi) * a + math.sin(psi) * b
     ez = -R_t[:, 2]
     T_site = np.eye(4)
@@ -187,7 +187,7 @@ class PosturePredictor:
         if stance.seated:
             seat = stance.seat
             p[P["seat_geom"]] = seat.geometry_vector()  # type: ignore[union-attr]
-            p[P["seat_ab"]] = np.concatenate(_seat_axes(seat))  # type: ignore[arg-type]
+            p[P["seat_ab"]] = np.concatenate(seat_axes(seat))  # type: ignore[arg-type]
             p[P["seat_patch"]] = stance.seat_patch
             p[P["mu_seat"]] = seat.mu  # type: ignore[union-attr]
             # the nominal posture of the joint-deviation term is the seated one (thighs and shanks at 90 deg)

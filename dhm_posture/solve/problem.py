@@ -178,7 +178,7 @@ class PostureProblem:
             xr = x[X["root"]]
             o_seat, R_seat, seat_region = PlanarRegion.symbolic_frame(
                 p[P["seat_geom"]], xr[0:2], seat.polygon.shape[0])  # type: ignore[union-attr]
-            g_region.append(seat_region)
+            g_region.append(seat_region)   # the pelvis_seat site on the seat (implied by the corners below)
             n_seat = R_seat[:, 2]
             ab = p[P["seat_ab"]]
             e_x = ca.cos(xr[2]) * ab[0:3] + ca.sin(xr[2]) * ab[3:6]
@@ -189,6 +189,17 @@ class PostureProblem:
             p_s = ca.DM(st_seat.position)
             R_root = ca.mtimes(R_E, R_s.T)
             T = ca.vertcat(ca.horzcat(R_root, o_seat - ca.mtimes(R_root, p_s)), ca.DM([[0, 0, 0, 1]]))
+            # the whole seat patch lies on the seat: its 4 corners inside the seat polygon
+            sg = p[P["seat_geom"]]
+            n_e = seat.polygon.shape[0]  # type: ignore[union-attr]
+            A_s = ca.reshape(sg[9: 9 + 2 * n_e], 2, n_e).T
+            b_s = sg[9 + 2 * n_e: 9 + 3 * n_e]
+            xs_, ys_ = sg[3:6], ca.cross(sg[6:9], sg[3:6])
+            half = 0.5 * p[P["seat_patch"]]
+            for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                off = sx * half[0] * R_E[:, 0] + sy * half[1] * R_E[:, 1]
+                uv_c = xr[0:2] + ca.vertcat(ca.dot(xs_, off), ca.dot(ys_, off))
+                g_region.append(ca.mtimes(A_s, uv_c) - b_s)
         else:
             T = ca.reshape(p[P["T_root"]], 4, 4)
         h = p[P["floor_h"]]

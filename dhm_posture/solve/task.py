@@ -170,6 +170,14 @@ class KeepOut:
 SEAT_MAX_TILT_DEG = 1.0
 
 
+def seat_axes(seat: PlanarRegion) -> tuple[np.ndarray, np.ndarray]:
+    """In-plane unit vectors of the seated facing yaw psi = 0 (world +x projected on the seat) and 90 deg."""
+    n = seat.normal
+    a = np.array([1.0, 0.0, 0.0]) - n * n[0]
+    a /= np.linalg.norm(a)
+    return a, np.cross(n, a)
+
+
 @dataclass(frozen=True)
 class Stance:
     """The primary support: one foot or both feet on a horizontal floor, or the pelvis on a seat.
@@ -184,8 +192,9 @@ class Stance:
     **Seated** (``kind="seated"``): the root is the pelvis. Its ``pelvis_seat`` site lies on
     ``seat`` (a horizontal :class:`~dhm_posture.contact.PlanarRegion`) at surface parameters
     (u, v) and facing yaw psi, all three decision variables (psi within +/- 90 deg of ``yaw``).
-    The seat reaction's centre of pressure must lie in the seat patch (a ``seat_patch`` rectangle
-    centred on the ``pelvis_seat`` site, along the pelvis x and y axes) scaled by ``fsr_factor``;
+    The seat patch (a ``seat_patch`` rectangle centred on the ``pelvis_seat`` site, along the
+    pelvis x and y axes) must lie on the seat, so the seat must be at least that large. The seat
+    reaction's centre of pressure must lie in the patch scaled by ``fsr_factor``;
     it is unilateral, inside the seat's friction cone (the seat's ``mu``) and its free moment is
     bounded by torsional friction. With ``feet_on_floor`` both soles are auxiliary area supports on
     the floor (z = ``floor_height``, friction ``mu``), each within a ``free_foot_region``
@@ -260,6 +269,19 @@ class Stance:
         if len(self.seat_patch) != 2 or not all(math.isfinite(float(s)) and float(s) > 0 for s in self.seat_patch):
             raise TaskDefinitionError(f"stance.seat_patch={self.seat_patch!r} must be two positive lengths "
                                       "(along the pelvis x axis, width) [m]")
+        # the nominal placement (seat centre, facing yaw) must hold the whole patch
+        a, b = seat_axes(self.seat)
+        ex = math.cos(self.yaw) * a + math.sin(self.yaw) * b
+        ey = np.cross(-self.seat.normal, ex)
+        A, bb = self.seat.halfplanes()
+        c = self.seat.param_center()
+        for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+            off = 0.5 * (sx * self.seat_patch[0] * ex + sy * self.seat_patch[1] * ey)
+            uv = c + np.array([off @ self.seat.x_axis, off @ self.seat.y_axis])
+            if np.any(A @ uv - bb > 1e-9):
+                raise TaskDefinitionError(
+                    f"stance.seat {self.seat.name!r} cannot hold stance.seat_patch={self.seat_patch!r} at its "
+                    "centre facing stance.yaw; give a larger seat or a smaller seat_patch [m]")
         if not isinstance(self.feet_on_floor, bool):
             raise TaskDefinitionError(f"stance.feet_on_floor={self.feet_on_floor!r} must be True or False")
 
