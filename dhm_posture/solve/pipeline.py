@@ -628,7 +628,8 @@ def predict_posture(model: HumanModel, task: Task | None = None, *, stance: Stan
     Args:
         model: the manikin.
         task: the reach or exertion (``None``: just stand).
-        stance: the primary support (default: both feet, root at the right foot, at the origin).
+        stance: the primary support (default: both feet, root at the right foot, at the origin;
+            ``Stance(kind="seated", seat=...)`` sits the pelvis on a seat, the pelvis then the root).
         supports: auxiliary supports (hand on a table, foot on a box, ...).
         options: solver options.
         initial: a first starting posture to try (joint angles [rad]).
