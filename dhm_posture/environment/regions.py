@@ -130,11 +130,13 @@ def max_area_rectangle(polygon: shapely.Polygon, site: np.ndarray, *, half_size:
         return None
     if not inner.contains(pin):
         near = shapely.ops.nearest_points(inner, pin)[0]
-
-        site = np.array([near.x, near.y])
-        # step a little further in so the start square fits
-        c = np.array(inner.representative_point().coords[0])
-        site = site + 1e-3 * (c - site) / max(np.linalg.norm(c - site), 1e-9)
+        q = np.array([near.x, near.y])
+        # step a little further in (on the way from the site to its nearest point) so the start fits
+        d = q - site
+        site = q + 1e-3 * d / max(float(np.linalg.norm(d)), 1e-12)
+        if not inner.contains(shapely.Point(site)):
+            site = q if inner.buffer(1e-9).contains(shapely.Point(q)) else \
+                np.array(inner.representative_point().coords[0])
         pin = shapely.Point(site)
     if half_size is not None:
         face = face.intersection(shapely.box(site[0] - half_size, site[1] - half_size,

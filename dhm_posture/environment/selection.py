@@ -362,15 +362,17 @@ def _edge_sites(feature: PlanarFeature, uv: np.ndarray, count: int, inset: float
                 continue
             t = float(np.clip((uv - a) @ ab / ln**2, 0, 1))
             q = a + t * ab
-            cands.append((float(np.linalg.norm(uv - q)), q))
+            cands.append((float(np.linalg.norm(uv - q)), q, ab))
     cands.sort(key=lambda c: c[0])
     poly = feature.polygon
     out = []
-    for _, q in cands[:count]:
-        # pull the edge point inside the face by `inset`
-        c = np.array(poly.representative_point().coords[0])
-        d = c - q
-        out.append(q + inset * d / max(np.linalg.norm(d), 1e-9))
+    for _, q, e in cands[:count]:
+        # pull the edge point into the face by `inset`, along the edge normal on the face's side
+        n = np.array([-e[1], e[0]]) / max(float(np.linalg.norm(e)), 1e-12)
+        step = max(inset, 1e-3)
+        if not poly.contains(shapely.Point(q + step * n)):
+            n = -n
+        out.append(q + inset * n)
     return out
 
 
@@ -447,9 +449,10 @@ def contact_sets(candidates: dict[str, list[Candidate]], stance: Stance, task: T
                  options: SelectionOptions) -> list[ContactSet]:
     """Contact sets C1..Cm combining the free hand(s) and the free foot (sec. 3.4).
 
-    Single supports first (nearest target site first), then pairs of different limbs; a foot
-    support turns a both-feet stance into a one-foot stance on the other foot. At most
-    ``options.max_contact_sets`` sets.
+    Single supports and pairs of different limbs, interleaved; within each kind, round-robin over
+    the (site, feature) combinations, nearest target site first, so that every reachable feature
+    is tried before a second site on the same one. A foot support turns a both-feet stance into a
+    one-foot stance on the other foot. At most ``options.max_contact_sets`` sets.
     """
     hands = {s: sorted(v, key=lambda c: c.distance) for s, v in candidates.items()
              if not s.endswith(("_sole", "_heel", "_toe"))}
@@ -461,12 +464,25 @@ def contact_sets(candidates: dict[str, list[Candidate]], stance: Stance, task: T
         return Stance(both_feet=False, root_foot=other, position=stance.position, yaw=stance.yaw,
                       floor_height=stance.floor_height, mu=stance.mu, fsr_factor=stance.fsr_factor)
 
+    def diverse(sets: list[ContactSet]) -> list[ContactSet]:
+        # round-robin over the (site, feature) combinations so that a small budget still covers
+        # every reachable feature: the nearest target site of each combination first
+        groups: dict[tuple, list[ContactSet]] = {}
+        for cs in sorted(sets, key=lambda c: c.score):
+            groups.setdefault(tuple((c.site, c.feature) for c in cs.candidates), []).append(cs)
+        out: list[ContactSet] = []
+        depth = 0
+        while any(depth < len(g) for g in groups.values()):
+            layer = [g[depth] for g in groups.values() if depth < len(g)]
+            out += sorted(layer, key=lambda c: c.score)
+            depth += 1
+        return out
+
     singles: list[ContactSet] = []
     for cs in hands.values():
         singles += [ContactSet(stance, (c,), (c.label,)) for c in cs]
     for s, cs in feet.items():
         singles += [ContactSet(foot_stance(s), (c,), (c.label,)) for c in cs]
-    singles.sort(key=lambda c: c.score)
     pairs: list[ContactSet] = []
     hand_sites = list(hands)
     for i, h1 in enumerate(hand_sites):
@@ -475,7 +491,7 @@ def contact_sets(candidates: dict[str, list[Candidate]], stance: Stance, task: T
     for fs, fcs in feet.items():
         for hcs in hands.values():
             pairs += [ContactSet(foot_stance(fs), (fc, hc), (fc.label, hc.label)) for fc in fcs for hc in hcs]
-    pairs.sort(key=lambda c: c.score)
+    singles, pairs = diverse(singles), diverse(pairs)
     # interleave so that a small budget still holds both kinds
     out: list[ContactSet] = []
     for k in range(max(len(singles), len(pairs))):
