@@ -217,3 +217,33 @@ def test_bad_seated_input(male: HumanModel) -> None:
         PosturePredictor(male).predict(None, stance=SEATED, supports=[SupportContact("pelvis_seat", SEAT)])
     with pytest.raises(TaskDefinitionError, match="r_sole"):
         PosturePredictor(male).predict(None, stance=SEATED, supports=[SupportContact("r_sole", SEAT)])
+
+
+def test_seat_root_pose_is_the_seated_pelvis(male: HumanModel) -> None:
+    """Analytic: the pelvis_seat site lands on the seat point, z against the normal, x at yaw psi."""
+    from dhm_posture.solve.pipeline import seat_root_pose
+
+    T = seat_root_pose(male, SEAT, (0.05, -0.02), math.radians(20))
+    S = male.site_poses(np.zeros(male.n_dof), root="pelvis", T_root=T)["pelvis_seat"]
+    assert np.allclose(S[:3, 3], [0.05, -0.02, SEAT_H], atol=1e-12)
+    assert np.allclose(S[:3, 2], [0, 0, -1], atol=1e-12)
+    assert np.allclose(S[:3, 0], [math.cos(math.radians(20)), math.sin(math.radians(20)), 0], atol=1e-12)
+    # the solver's pelvis pose is this function at the (u, v, psi) read back from its result
+    pr = PosturePredictor(male)
+    r = pr.predict(None, stance=SEATED)
+    Tp = np.array(r.segment_frames["pelvis"])
+    Sr = _pelvis_seat(r, male)
+    psi = math.atan2(Sr[1, 0], Sr[0, 0])
+    assert np.allclose(seat_root_pose(male, SEAT, Sr[:2, 3], psi), Tp, atol=1e-9)
+
+
+def test_slightly_tilted_seat(male: HumanModel) -> None:
+    """A seat within the 1 deg tolerance: the site faces its (tilted) normal and the forces balance."""
+    t = math.radians(0.5)
+    seat = PlanarRegion.rectangle("tilted", [0, 0, SEAT_H], [math.sin(t), 0, math.cos(t)], [1, 0, 0], (0.4, 0.4))
+    st = Stance(kind="seated", seat=seat)
+    r = PosturePredictor(male).predict(None, stance=st)
+    assert r.feasible, r.reason
+    _check_on_seat(r, male, seat)
+    _check_equilibrium(r, male, None)
+    assert r.equilibrium_residual <= 1e-6 and r.equilibrium_margin > 0
