@@ -109,3 +109,23 @@ def test_unstable_reach_without_surfaces_is_no_feasible_posture(male):
     assert not ps.feasible
     assert ps.support_needed and "balance" in ps.support_reason
     assert ps.alternatives[0].result.reason_code == "unstable"
+
+
+def test_b_vertical_face_used_at_different_places(scenario_runs):
+    b, ps = scenario_runs("b_constrained_workstation")
+    assert ps.support_needed
+    on_vertical: dict[str, list] = {}
+    for a in ps.feasible:
+        for c in a.result.contacts:
+            if c.site == "l_palm" and abs(c.normal[2]) < 0.05:          # a vertical face
+                face = c.surface.split("#")[0]
+                on_vertical.setdefault(face, []).append((c.surface, np.asarray(c.position)))
+    assert on_vertical, [(a.id, a.supports) for a in ps.alternatives]
+    face, uses = max(on_vertical.items(), key=lambda kv: len(kv[1]))
+    assert len({u[0] for u in uses}) >= 2, uses                          # two support regions of one face
+    assert max(np.linalg.norm(u[1] - v[1]) for u in uses for v in uses) >= 0.05
+    base = ps.alternatives[0].result
+    for a in ps.feasible:
+        if a.supports:
+            assert a.result.lambda_overall < base.lambda_overall
+    _no_penetration(b, ps)

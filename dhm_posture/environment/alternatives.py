@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from dhm_posture.contact.surfaces import PlanarRegion
 from dhm_posture.environment.collision import CollisionChecker
 from dhm_posture.environment.extraction import extract_features
 from dhm_posture.environment.features import FeatureSet
@@ -236,6 +237,51 @@ def _mesh_distance(mesh: Any, point: np.ndarray) -> float:
     return float(np.min(np.linalg.norm(cp - pts, axis=1)))
 
 
+def _triangles(environment: Environment) -> dict[str, np.ndarray]:
+    return {o.name: np.asarray(o.mesh.triangles, float) for o in environment.objects}
+
+
+def _segment_hits(p: np.ndarray, q: np.ndarray, tris: np.ndarray) -> bool:
+    """Whether the segment p -> q crosses any triangle (Moller-Trumbore, vectorised)."""
+    d = q - p
+    e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    h = np.cross(d, e2)
+    a = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(a) > 1e-12
+    f = np.where(ok, 1.0 / np.where(ok, a, 1.0), 0.0)
+    sv = p - tris[:, 0]
+    u = f * np.einsum("ij,ij->i", sv, h)
+    qv = np.cross(sv, e1)
+    v = f * (qv @ d)
+    t = f * np.einsum("ij,ij->i", e2, qv)
+    return bool(np.any(ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (t < 1)))
+
+
+def _line_blocked(model: HumanModel, r0: PostureResult, cand: Any, tris: dict[str, np.ndarray]) -> bool:
+    """A candidate that cannot be reached without going through an object (not in the paper): a
+    planar face that looks away from the limb's driving joint (shoulder, hip) in the unsupported
+    posture, or, for a leg, a straight line from the hip to the target site that crosses an object
+    (the supporting object excepted within 5 mm of the site). Such supports lie behind obstacles (not in the paper)."""
+    from dhm_posture.environment.selection import limb_reach
+
+    j = np.asarray(r0.segment_frames[limb_reach(model, cand.site).driving_segment], float)[:3, 3]
+    surf = cand.contact.surface
+    init = np.asarray(cand.contact.initial, float)
+    target, R = surf.frame(init)
+    if isinstance(surf, PlanarRegion) and float((target - j) @ R[:, 2]) > 0:
+        return True   # the face looks away from the joint: reaching it means going through its object
+    if not cand.site.endswith(("_sole", "_heel", "_toe")):
+        return False  # an arm bends around an edge (over a lip, into an opening): only legs are tested
+    for name, t in tris.items():
+        end = target
+        if name == cand.object_name:   # stop just short of the supporting face itself
+            d = target - j
+            end = target - 0.005 * d / max(float(np.linalg.norm(d)), 1e-9)
+        if _segment_hits(j, end, t):
+            return True
+    return False
+
+
 def _q(model: HumanModel, r: PostureResult) -> np.ndarray:
     return np.array([r.joint_angles[n] for n in model.dof_names])
 
@@ -321,9 +367,12 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
     sets: list[ContactSet] = []
     if cm is not None:
         feas = feasible_features(near, cm, selection.eps0)
-        cands = {s: support_candidates(model, r0, reachable_features(model, r0, feas, s, reach_margin=selection.reach_margin),
-                                    s, selection, mu)
+        cands = {s: support_candidates(model, r0, reachable_features(model, r0, feas, s,
+                                                                     reach_margin=selection.reach_margin),
+                                       s, selection, mu)
                  for s in sites}
+        tris = _triangles(environment)
+        cands = {s: [c for c in cs if not _line_blocked(model, r0, c, tris)] for s, cs in cands.items()}
         sets = contact_sets(cands, stance, task, selection)
     timings["selection"] = time.perf_counter() - t
 
