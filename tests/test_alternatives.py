@@ -68,8 +68,11 @@ def test_a_reach_over_box(scenario_runs):
     for a in supported:
         assert a.result.lambda_overall < base.lambda_overall
         assert _torso(a.result) < _torso(base)
-    # the paper's Fig. 9c: foot on the box and hand on the table
-    assert any(sorted(s.split("@")[0] for s in a.supports) == ["l_palm", "l_sole"] for a in supported)
+    # the paper's Fig. 9b and 9c: foot on the box; foot on the box and hand on the table
+    kinds = [sorted(s.split("@")[0] + "@" + s.split("@")[1].split("/")[0] for s in a.supports) for a in supported]
+    assert ["l_sole@box"] in kinds, kinds
+    assert ["l_palm@table", "l_sole@box"] in kinds, kinds
+    assert len(ps.feasible) >= 3
     # support forces are real: the box and the table carry load
     best = supported[0].result
     assert all(c.normal_force > 1.0 for c in best.contacts if c.surface != "floor")

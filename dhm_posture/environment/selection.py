@@ -458,6 +458,8 @@ def contact_sets(candidates: dict[str, list[Candidate]], stance: Stance, task: T
              if not s.endswith(("_sole", "_heel", "_toe"))}
     feet = {s: sorted(v, key=lambda c: c.distance) for s, v in candidates.items()
             if s.endswith(("_sole", "_heel", "_toe"))}
+    if getattr(stance, "kind", "standing") != "standing" or not stance.both_feet:
+        feet = {}   # a foot support changes a both-feet standing stance only (seated: feet are on the floor)
 
     def foot_stance(site: str) -> Stance:
         other = "l" if site.startswith("r_") else "r"

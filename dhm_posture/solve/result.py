@@ -56,6 +56,8 @@ class ContactResult:
         tangential_force: magnitude of its tangential part [N].
         friction_angle_deg: angle between force and normal [deg] (beta of the paper).
         mu: friction coefficient; the force is inside the cone when tan(beta) <= mu.
+        free_moment: torsional (free) moment about the normal at the centre of pressure [N m]
+            (area contacts: soles; 0 for point contacts).
     """
 
     site: str
@@ -68,6 +70,7 @@ class ContactResult:
     tangential_force: float
     friction_angle_deg: float
     mu: float
+    free_moment: float = 0.0
 
 
 @dataclass
