@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -243,3 +245,21 @@ def test_environment_lookup_and_from_meshes():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         Environment.from_meshes({"ok": _box()})  # a clean mesh gives no warning
+
+
+def test_step_box_in_millimetres_loads_in_metres(tmp_path):
+    pytest.importorskip("cascadio")
+    sys.path.insert(0, str(Path(__file__).parent))
+    from _step import step_box
+
+    from dhm_posture.environment.extraction import extract_features
+
+    path = tmp_path / "box.step"
+    step_box((100.0, -250.0, 0.0), (500.0, 250.0, 350.0), path, unit="MILLI")
+    (obj,) = load_mesh(path, name="box")
+    assert obj.mesh.bounds == pytest.approx(np.array([[0.1, -0.25, 0.0], [0.5, 0.25, 0.35]]), abs=1e-6)
+    top = max(extract_features(obj.mesh).planes, key=lambda f: f.origin[2])
+    assert top.normal == pytest.approx([0, 0, 1], abs=1e-6)
+    assert top.area == pytest.approx(0.4 * 0.5, rel=1e-6)
+    with pytest.raises(MeshError, match="units"):
+        load_mesh(path, units="mm")

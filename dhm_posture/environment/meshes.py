@@ -20,8 +20,9 @@ unique across files that way. Duplicate object names in one :class:`Environment`
 
 Formats (through trimesh): STL, OBJ, PLY, OFF, GLB/glTF; STEP (``.step``/``.stp``) through
 the optional ``cascadio`` package (``pip install dhm_posture[step]``), which tessellates the STEP
-file to a GLB that trimesh then reads; ``units`` and ``up`` apply to that GLB (check the result
-with ``dhm-posture features``; this path is not covered by the tests). Note that glTF files
+file to a GLB that trimesh then reads. A STEP file declares its length unit and the import
+converts it to metres (``units`` must stay ``"m"``); its axes are kept (CAD files are Z-up; pass
+``up="Y"`` for a Y-up model). Note that glTF files
 written by most CAD/DCC tools are Y-up by the glTF convention: pass ``up="Y"`` for those.
 
 Meshes should be consistently wound (outward normals, as CAD exports of closed solids are):
@@ -371,6 +372,9 @@ def load_mesh(path: str | Path, *, units: Literal["m", "mm", "in"] = "m", up: Li
                         path=p, field="file")
     if name is not None and (not isinstance(name, str) or not name):
         raise MeshError(f"name must be a non-empty string, got {name!r}", path=p, field="name")
+    if p.suffix.lower() in (".step", ".stp") and units != "m":
+        raise MeshError(f"units={units!r}: a STEP file carries its own length unit, which the import converts "
+                        "to metres; leave units='m'", path=p, field="units")
     M = _placement(units, up, transform, p)
     mu_v = _check_mu(mu, p)
     base = name or p.stem
