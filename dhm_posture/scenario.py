@@ -307,12 +307,18 @@ class SelectionSpec(_Spec):
     max_contact_sets: int | None = Field(None, ge=1, description="at most this many contact sets are solved")
     duplicate_tolerance_deg: float | None = Field(None, ge=0, description="RMS joint-angle difference below "
                                                                           "which postures are duplicates [deg]")
+    region_half_size_m: float | None = Field(None, gt=0, description="support regions are limited to this "
+                                                                     "half-size around their target site [m]")
+    reach_margin_m: float | None = Field(None, ge=0, description="added to a limb's reach bound [m]")
+    require_benefit: bool | None = Field(None, description="supported postures must lower the effort of the "
+                                                           "unsupported one")
     collision_free: bool | None = Field(None, description="enforce body-environment separation")
     collision_tolerance_m: float | None = Field(None, ge=0, description="allowed penetration depth [m]")
 
     def build(self) -> SelectionOptions:
         """The :class:`SelectionOptions`."""
-        names = {"max_feature_distance_m": "max_feature_distance", "collision_tolerance_m": "collision_tolerance"}
+        names = {"max_feature_distance_m": "max_feature_distance", "collision_tolerance_m": "collision_tolerance",
+                 "region_half_size_m": "region_half_size", "reach_margin_m": "reach_margin"}
         kw = {names.get(k, k): (tuple(v) if k == "support_sites" else v)
               for k, v in self.model_dump(exclude_none=True).items()}
         return SelectionOptions(**kw)

@@ -125,8 +125,8 @@ def test_b_vertical_face_used_at_different_places(scenario_runs):
                 on_vertical.setdefault(face, []).append((c.surface, np.asarray(c.position)))
     assert on_vertical, [(a.id, a.supports) for a in ps.alternatives]
     face, uses = max(on_vertical.items(), key=lambda kv: len(kv[1]))
-    assert len({u[0] for u in uses}) >= 2, uses                          # two support regions of one face
-    assert max(np.linalg.norm(u[1] - v[1]) for u in uses for v in uses) >= 0.05
+    assert len({u[0] for u in uses}) >= 3, uses                          # three support regions of one face
+    assert max(np.linalg.norm(u[1] - v[1]) for u in uses for v in uses) >= 0.3   # far apart on it
     base = ps.alternatives[0].result
     for a in ps.feasible:
         if a.supports:

@@ -421,14 +421,23 @@ def _mark_no_benefit(out: PostureSet, task: Task) -> None:
                         f"({base.lambda_overall:.3f}, {ref:.3f})")
 
 
+def _same_contacts(a: PostureResult, b: PostureResult, tol: float = 0.05) -> bool:
+    """Whether two postures touch their supports at the same places (within ``tol`` [m])."""
+    pa = {c.site: np.asarray(c.position) for c in a.contacts if c.surface != "floor"}
+    pb = {c.site: np.asarray(c.position) for c in b.contacts if c.surface != "floor"}
+    return pa.keys() == pb.keys() and all(float(np.linalg.norm(pa[k] - pb[k])) <= tol for k in pa)
+
+
 def _finish(out: PostureSet, selection: SelectionOptions, model: HumanModel) -> PostureSet:
-    """Drop near-duplicates, rank the feasible postures by lambda_overall, set the status."""
+    """Drop near-duplicates (same supports touched at the same places, joint angles within
+    ``duplicate_tolerance_deg`` RMS), rank the feasible postures by lambda_overall, set the status."""
     tol = math.radians(selection.duplicate_tolerance_deg)
     kept: list[Alternative] = []
     for a in out.alternatives:
         if a.result.feasible:
             qa = _q(model, a.result)
             dup = any(b.result.feasible and sorted(b.supports) == sorted(a.supports)
+                      and _same_contacts(a.result, b.result)
                       and float(np.sqrt(np.mean((_q(model, b.result) - qa) ** 2))) < tol for b in kept)
             if dup:
                 continue

@@ -158,15 +158,19 @@ def max_area_rectangle(polygon: shapely.Polygon, site: np.ndarray, *, half_size:
 
 
 def support_region(feature: PlanarFeature, site_uv: np.ndarray, *, name: str, mu: float = 0.5,
-                   half_size: float | None = 0.25, inset: float = 0.0,
-                   min_side: float = 0.04) -> tuple[PlanarRegion, np.ndarray] | None:
+                   half_size: float | None = 0.25, inset: float = 0.0, min_side: float = 0.04,
+                   polygon: shapely.Polygon | None = None) -> tuple[PlanarRegion, np.ndarray] | None:
     """The solver's support surface around a target site on a planar feature.
 
-    Returns ``(region, initial)``: a :class:`~dhm_posture.contact.PlanarRegion` rectangle
+    ``polygon`` replaces the feature's own polygon (in its (u, v) frame), e.g. the part of the face
+    below some height. Returns ``(region, initial)``: a :class:`~dhm_posture.contact.PlanarRegion` rectangle
     (centred in its own frame, axes of the feature) and the target site's (u, v) in the region's
     parameters, or ``None`` when no region fits.
     """
-    rect = max_area_rectangle(feature.polygon, site_uv, half_size=half_size, inset=inset, min_side=min_side)
+    face = feature.polygon if polygon is None else polygon
+    if face.is_empty or not isinstance(face, shapely.Polygon):
+        return None
+    rect = max_area_rectangle(face, site_uv, half_size=half_size, inset=inset, min_side=min_side)
     if rect is None:
         return None
     center = feature.to_world(rect.center)[0]

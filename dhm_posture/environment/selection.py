@@ -376,6 +376,29 @@ def _edge_sites(feature: PlanarFeature, uv: np.ndarray, count: int, inset: float
     return out
 
 
+def _below(f: PlanarFeature, face: shapely.Polygon, z_max: float) -> shapely.Polygon | None:
+    """The part of ``face`` (in the feature's (u, v)) whose world height is at most ``z_max``."""
+    gz = np.array([f.x_axis[2], f.y_axis[2]])          # d z / d(u, v)
+    z0 = float(f.origin[2])
+    if np.linalg.norm(gz) < 1e-9:                     # a horizontal face: all or nothing
+        return face if z0 <= z_max else None
+    # half-plane gz . uv <= z_max - z0, as a large polygon
+    n = gz / np.linalg.norm(gz)
+    c = n * (z_max - z0) / np.linalg.norm(gz)
+    t = np.array([-n[1], n[0]])
+    big = 100.0
+    half = shapely.Polygon([c + big * t, c + big * t - big * n, c - big * t - big * n, c - big * t])
+    part = face.intersection(half)
+    if part.is_empty:
+        return None
+    if isinstance(part, shapely.MultiPolygon | shapely.GeometryCollection):
+        polys = [g for g in part.geoms if isinstance(g, shapely.Polygon)]
+        if not polys:
+            return None
+        part = max(polys, key=lambda g: g.area)
+    return part if isinstance(part, shapely.Polygon) else None
+
+
 def support_candidates(model: HumanModel, result: PostureResult, reachable: list[FeasibleFeature], site: str,
                        options: SelectionOptions, mu: dict[str, float] | None = None) -> list[Candidate]:
     """Target sites and support regions on the reachable features of one site (sec. 3.4).
@@ -397,14 +420,19 @@ def support_candidates(model: HumanModel, result: PostureResult, reachable: list
         m = mu.get(f.object_name, 0.5)
         if isinstance(f, PlanarFeature):
             uv = f.to_plane(j)[0]
+            face = f.polygon
+            if foot:   # a foot takes support below the hip (sec. 3.3 asks it of the feature; here of the region)
+                face = _below(f, face, j[2] - 0.1)
+                if face is None:
+                    continue
             sites = []
-            if f.polygon.buffer(-inset).contains(shapely.Point(uv)):
+            if face.buffer(-inset).contains(shapely.Point(uv)):
                 sites.append(uv)
             sites += _edge_sites(f, uv, options.edges_per_feature, inset)
             seen: list[np.ndarray] = []
             for k, st in enumerate(sites):
                 reg = support_region(f, st, name=f"{f.name}#{k}", mu=m, half_size=options.region_half_size,
-                                     inset=inset, min_side=min_side)
+                                     inset=inset, min_side=min_side, polygon=face)
                 if reg is None:
                     continue
                 region, init = reg
