@@ -110,6 +110,12 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(postures.summary()))
     if postures.support_needed:
         print(f"support needed: {postures.support_reason}")
+    if postures.rejected:
+        codes: dict[str, int] = {}
+        for a in postures.rejected:
+            codes[a.result.reason_code or "?"] = codes.get(a.result.reason_code or "?", 0) + 1
+        print(f"rejected contact sets: {len(postures.rejected)} ("
+              + ", ".join(f"{k} {v}" for k, v in sorted(codes.items())) + "; see run.json)")
     if postures.status != "feasible":
         why = postures.reason
         if not why:  # fall back on the unsupported posture's own reason

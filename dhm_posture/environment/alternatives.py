@@ -51,7 +51,8 @@ class Alternative:
 
     Attributes:
         id: short identifier (``"p0"`` is the unsupported posture).
-        supports: ``"<body site>@<surface>"`` for every auxiliary support used (empty: none).
+        supports: ``"<body site>@<support region>"`` for every auxiliary support used (empty:
+            none); a region is ``"<feature>#<k>"``, the k-th target site on that feature.
         result: the solver's result.
         rank: 0 for the best (lowest lambda_overall among the feasible ones); -1 when infeasible.
         collision_depth_m: deepest body-environment penetration outside designated contacts [m].
@@ -81,7 +82,10 @@ class PostureSet:
         reason: why none is feasible (``"no feasible posture: ..."``), else empty.
         support_needed: the unsupported posture violates stability or the effort threshold.
         support_reason: why support is needed (empty when not).
-        alternatives: the unsupported posture first, then the supported ones by rank.
+        alternatives: the unsupported posture first (whatever its status), then the feasible
+            supported ones by rank.
+        rejected: the supported contact sets that gave no feasible posture (infeasible, colliding,
+            no benefit), with their reasons, for inspection.
         features: names of the support features considered (after the distance filter).
         timings_s: wall time per step [s].
     """
@@ -91,6 +95,7 @@ class PostureSet:
     support_needed: bool = False
     support_reason: str = ""
     alternatives: list[Alternative] = field(default_factory=list)
+    rejected: list[Alternative] = field(default_factory=list)
     features: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
 
@@ -109,7 +114,9 @@ def _num(v: float) -> float | None:
 
 
 def write_results(postures: PostureSet, out_dir: str | Path) -> Path:
-    """Write ``summary.json`` and one ``posture_<id>.json`` per posture into ``out_dir``.
+    """Write ``summary.json`` (the alternatives), ``run.json`` (support decision, features,
+    timings and the rejected contact sets with their reasons) and one ``posture_<id>.json`` per
+    posture (rejected ones included) into ``out_dir``.
 
     Files are written to temporary names first and renamed, so an interrupted run leaves no
     half-written file. Returns the folder.
@@ -125,7 +132,10 @@ def write_results(postures: PostureSet, out_dir: str | Path) -> Path:
     for a in postures.alternatives:
         put(f"posture_{a.id}.json", a.result.to_json(indent=1))
     put("summary.json", json.dumps(postures.summary(), indent=1))
-    meta = {k: v for k, v in asdict(postures).items() if k != "alternatives"}
+    for a in postures.rejected:
+        put(f"posture_{a.id}.json", a.result.to_json(indent=1))
+    meta = {k: v for k, v in asdict(postures).items() if k not in ("alternatives", "rejected")}
+    meta["rejected"] = [a.summary() for a in postures.rejected]
     put("run.json", json.dumps(meta, indent=1))
     return out
 
@@ -383,8 +393,8 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
         if progress is not None:
             progress("contact sets", k, len(sets))
         r, d = solver.solve(cs.stance, cs.supports, [c.object_name for c in cs.candidates], initial=q0)
-        out.alternatives.append(Alternative(f"p{k + 1}", [c.label.split("#")[0] for c in cs.candidates], r,
-                                            collision_depth_m=d))
+        out.alternatives.append(Alternative(f"p{k + 1}", [f"{c.site}@{c.contact.surface.name}" for c in cs.candidates],
+                                            r, collision_depth_m=d))
     if progress is not None:
         progress("contact sets", len(sets), len(sets))
     timings["supported"] = time.perf_counter() - t
@@ -392,7 +402,7 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
         _mark_no_benefit(out, task)
     _finish(out, selection, model)
     if not any(a.result.feasible for a in out.alternatives):
-        reasons = "; ".join(sorted({a.result.reason_code or "?" for a in out.alternatives}))
+        reasons = "; ".join(sorted({a.result.reason_code or "?" for a in out.alternatives + out.rejected}))
         out.reason = (f"no feasible posture: support is needed ({why}) and "
                       + (f"none of the {len(sets)} contact sets gives a feasible posture ({reasons})" if sets
                          else "no support feature within reach can supply the counter-moment"))
@@ -421,6 +431,11 @@ def _mark_no_benefit(out: PostureSet, task: Task) -> None:
                         f"({base.lambda_overall:.3f}, {ref:.3f})")
 
 
+def _features(a: Alternative) -> list[str]:
+    """The (site, feature) pairs of an alternative, support regions of one feature merged."""
+    return sorted(x.split("#")[0] for x in a.supports)
+
+
 def _same_contacts(a: PostureResult, b: PostureResult, tol: float = 0.05) -> bool:
     """Whether two postures touch their supports at the same places (within ``tol`` [m])."""
     pa = {c.site: np.asarray(c.position) for c in a.contacts if c.surface != "floor"}
@@ -436,16 +451,18 @@ def _finish(out: PostureSet, selection: SelectionOptions, model: HumanModel) -> 
     for a in out.alternatives:
         if a.result.feasible:
             qa = _q(model, a.result)
-            dup = any(b.result.feasible and sorted(b.supports) == sorted(a.supports)
+            dup = any(b.result.feasible and _features(b) == _features(a)
                       and _same_contacts(a.result, b.result)
                       and float(np.sqrt(np.mean((_q(model, b.result) - qa) ** 2))) < tol for b in kept)
             if dup:
                 continue
         kept.append(a)
-    out.alternatives = kept
     feas = sorted((a for a in kept if a.result.feasible), key=lambda a: a.result.lambda_overall)
     for i, a in enumerate(feas):
         a.rank = i
+    base, rest = kept[0], kept[1:]
+    out.alternatives = [base] + sorted((a for a in rest if a.result.feasible), key=lambda a: a.rank)
+    out.rejected = out.rejected + [a for a in rest if not a.result.feasible]
     out.status = "feasible" if feas else "infeasible"
     if feas:
         out.reason = ""
