@@ -54,6 +54,11 @@ N_STAB = 8
 _ZMP_ROWS = slice(0, 5)
 _FRICTION_ROWS = slice(5, 8)
 _G = float(-GRAVITY[2])  # [m/s^2], the model's gravity
+#: per-stage IPOPT options on top of the common ones
+_STAGE_IPOPT: dict[str, dict[str, Any]] = {
+    "stability": {"tol": 1e-4, "acceptable_tol": 1e-3, "mu_strategy": "monotone", "mu_init": 1e-2},
+    "effort": {"mu_strategy": "monotone", "mu_init": 1e-3},
+}
 
 
 class Layout:
@@ -507,6 +512,10 @@ class PostureProblem:
                           "mu_strategy": "adaptive", "sb": "yes"},
                 "print_time": False, "error_on_fail": False,
             }
+            # stages 2 and 3 start next to their solution (warm starts): a monotone barrier from a
+            # small mu saves the adaptive strategy's extra linear solves per iteration, and stage 2
+            # only has to reach zero slack, not a tight optimum (benchmarks/RESULTS.md, run 7)
+            opts["ipopt"].update(_STAGE_IPOPT.get(stage, {}))
             if options.jit:
                 opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
             return ca.nlpsol(f"{stage}_ipopt", "ipopt", nlp, opts)
