@@ -1,0 +1,554 @@
+"""Whole-body QP controller of the manikin in MuJoCo (De Magistris et al., sec. 3.3, App. B).
+
+Each control step solves two quadratic programs, as in the paper:
+
+1. **Feedforward acceleration QP** (B.9-B.10). Unknowns ``x = [qdd, f]``: generalised
+   accelerations (``nv``) and the contact forces on the body at the contact points (3 per point,
+   world frame). The joint torques are eliminated through the dynamics
+   ``M qdd + h = S^T tau + J_c^T f + J_e^T w_ext``: ``tau = (M qdd + h - J_c^T f - J_e^T w_ext)[a]``
+   (``a`` the hinge rows), so the equation holds exactly on the hinge rows and the six
+   floating-base rows are equality constraints. Further constraints: zero contact-point
+   accelerations ``J_c qdd + Jdot_c qd = -kd v_c - kp (p_c - p_c0)`` (the right-hand side is a
+   Baumgarte stabilisation of the drift), linearised friction cones (4-sided pyramid inscribed in
+   the cone of ``mu``, minimum normal force ``d_c``), and the actuator limits
+   ``-tau_neg <= tau <= tau_pos``. Objective: planned task accelerations (COM, thorax, head,
+   end-effectors; zero for a hold), joint accelerations toward zero, torques toward the reference
+   static torques (the *gravity compensation* term of sec. 3.3 item 7) and support forces toward
+   the reference ones (sec. 3.3 item 6 with the static solver's forces as the desired ones).
+   ``w_ext`` is the known task wrench on the body (minus the force the hand exerts on the
+   environment), the anticipatory feedforward force of B.12.
+2. **Feedback force QP** (B.16-B.18). Unknowns ``z = [F_com, G_thorax, G_head, W_ee, df]``:
+   virtual PD wrenches (B.12) on the COM (force), thorax and head (moments), end-effectors
+   (6-D wrenches) and contact-force corrections ``df``. Constraints: the floating base is in
+   static equilibrium under them (B.14: the virtual wrenches are produced through the contacts),
+   and ``f_ff + df`` stays in the friction pyramids (B.15). ``tau_fb = (J^T W - J_c^T df)[a] +
+   tau_posture`` (B.18) with ``tau_posture = K e + D de`` (B.13). ``tau_posture`` appears in
+   no constraint of B.17, so its QP solution is its desired value; it is added directly.
+
+``tau = tau_ff + tau_fb`` (B.19), clipped to the actuator limits, is held for the control step
+(0.01 s) while MuJoCo integrates with a finer step.
+
+Sign convention: ``f`` is the force *on the body* (the paper's ``f_c`` is its opposite, hence
+its ``-J_c^t f_c``).
+
+Weights (:class:`ControllerWeights`) are those of sec. 4 and multiply squared residuals in SI
+units (accelerations [m/s^2, rad/s^2] in the feedforward QP, forces [N] and moments [N m] in
+the feedback QP). If the feedforward QP is infeasible (a posture that cannot be held: contacts
+would have to pull or slide), it is solved again with the contact accelerations as a heavily
+weighted objective instead of a constraint, and the step is flagged ``relaxed``.
+
+QP solver: CasADi's ``conic`` interface; the default, qpOASES, was the fastest of the plugins
+installed (see ``benchmarks/bench_controller.py``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from dhm_posture.dynamics.mjcf import MjcfIndex
+from dhm_posture.errors import DhmPostureError
+
+if TYPE_CHECKING:
+    import mujoco
+
+__all__ = [
+    "ContactPoint",
+    "ControlReference",
+    "ControlStep",
+    "ControllerError",
+    "ControllerGains",
+    "ControllerWeights",
+    "EndEffectorTarget",
+    "WholeBodyController",
+    "rotation_error",
+]
+
+
+class ControllerError(DhmPostureError, ValueError):
+    """Invalid controller input (the message names the field and how to fix it)."""
+
+
+@dataclass(frozen=True)
+class ControllerWeights:
+    """Objective weights of both QPs; the defaults are those of sec. 4 of the paper.
+
+    Attributes:
+        com: COM acceleration (ff) / COM force (fb) [-].
+        thorax: thorax angular acceleration / moment.
+        hand: end-effector acceleration / wrench (each end-effector).
+        posture: joint-space posture (the fb posture torques are unconstrained, see module doc;
+            in the ff QP this weights joint accelerations toward zero).
+        head: head angular acceleration / moment.
+        contact: contact-force terms: ff support forces toward the reference (residual divided
+            by the body weight), fb corrections toward 0 [1/N^2].
+        gravity: ff torques toward the reference static (gravity-compensation) torques, each
+            residual divided by the DOF's capacity in the reference torque's direction.
+        contact_acceleration: weight of the contact accelerations when the ff QP has to be
+            relaxed (not in the paper).
+        regularisation: small weight on every ff force (makes the Hessian definite).
+    """
+
+    com: float = 1e4
+    thorax: float = 1e3
+    hand: float = 5e3
+    posture: float = 10.0
+    head: float = 1e2
+    contact: float = 1.0
+    gravity: float = 1e2
+    contact_acceleration: float = 1e6
+    regularisation: float = 1e-6
+
+    def __post_init__(self) -> None:
+        for k, v in self.__dict__.items():
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ControllerError(f"ControllerWeights.{k} must be a finite number >= 0, got {v!r}")
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """PD gains of the feedback tasks (B.12, B.13).
+
+    Attributes:
+        com_hz, thorax_hz, head_hz, ee_hz: natural frequencies of the COM, thorax orientation,
+            head orientation and end-effector pose tasks [Hz]. Each task's gains are
+            ``K = L w^2, D = 2 zeta L w`` with ``L = (J M^-1 J^T)^-1`` its task-space inertia
+            (the floating base and the other joints free), so one frequency suits light and heavy
+            tasks alike and the 100 Hz control loop stays stable.
+        posture_hz: natural frequency of the joint posture task [Hz]; per DOF K = M_jj w^2,
+            D = 2 zeta M_jj w with M_jj the joint-space inertia.
+        damping_ratio: zeta [-].
+        contact_kp, contact_kd: Baumgarte terms of the contact-acceleration constraint [1/s^2], [1/s].
+        min_normal_force: d_c of B.7: normal force margin at each contact point [N].
+    """
+
+    com_hz: float = 1.0
+    thorax_hz: float = 2.0
+    head_hz: float = 2.0
+    ee_hz: float = 2.0
+    posture_hz: float = 2.0
+    damping_ratio: float = 1.0
+    contact_kp: float = 100.0
+    contact_kd: float = 20.0
+    min_normal_force: float = 0.0
+
+
+@dataclass(frozen=True)
+class ContactPoint:
+    """A point of the body held on a support (a point of the contact set).
+
+    Attributes:
+        support: name of the support it belongs to (e.g. ``"r_sole"``); the reference force
+            of the support is the sum over its points.
+        body: MuJoCo body id.
+        local: the point in the body frame [m].
+        normal: support surface normal (world, pointing into the body).
+        mu: friction coefficient [-].
+    """
+
+    support: str
+    body: int
+    local: np.ndarray
+    normal: np.ndarray
+    mu: float
+
+
+@dataclass(frozen=True)
+class EndEffectorTarget:
+    """A site the feedback QP holds at a pose (B.12).
+
+    Attributes:
+        site: MuJoCo site id.
+        position: target position [m] (world).
+        rotation: target orientation (3x3, world); ``None``: position only.
+        force: force the body exerts on the environment at the site [N] (world): the body
+            receives ``-force`` (applied by the caller to the simulation; the controller uses it
+            as the feedforward wrench).
+        moment: moment exerted on the environment [N m] (world).
+    """
+
+    site: int
+    position: np.ndarray
+    rotation: np.ndarray | None = None
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    moment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass(frozen=True)
+class ControlReference:
+    """What the controller holds.
+
+    Attributes:
+        qpos: reference MuJoCo ``qpos`` (joint angles and pelvis pose).
+        com: reference COM [m] (world).
+        thorax_rotation: reference thorax orientation (3x3).
+        head_rotation: reference head orientation (3x3).
+        end_effectors: end-effector targets.
+        support_forces: reference force on the body per support [N] (world), keys = ContactPoint.support.
+        torques: reference joint torques [N m] (velocity-space hinge order, i.e. the order of
+            ``index.dof_adr``); zeros: minimise torques.
+    """
+
+    qpos: np.ndarray
+    com: np.ndarray
+    thorax_rotation: np.ndarray
+    head_rotation: np.ndarray
+    end_effectors: tuple[EndEffectorTarget, ...] = ()
+    support_forces: dict[str, np.ndarray] = field(default_factory=dict)
+    torques: np.ndarray | None = None
+
+
+@dataclass
+class ControlStep:
+    """One control step's solution.
+
+    Attributes:
+        tau: applied joint torques (clipped to the actuator limits) [N m], DOF (q) order.
+        tau_ff, tau_fb: feedforward and feedback parts [N m].
+        qdd: feedforward generalised accelerations (nv).
+        forces: feedforward contact forces on the body (n_points x 3) [N].
+        force_corrections: feedback corrections df (n_points x 3) [N].
+        relaxed: the feedforward QP was infeasible and solved with soft contact accelerations.
+        status: solver statuses ``(ff, fb)``.
+        wall_time_s: time of the step (model queries and both QPs) [s].
+    """
+
+    tau: np.ndarray
+    tau_ff: np.ndarray
+    tau_fb: np.ndarray
+    qdd: np.ndarray
+    forces: np.ndarray
+    force_corrections: np.ndarray
+    relaxed: bool
+    status: tuple[str, str]
+    wall_time_s: float
+
+
+def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] (world) of ``R_target R^T``: the rotation that takes ``R`` to ``R_target``."""
+    E = R_target @ R.T
+    c = max(-1.0, min(1.0, (np.trace(E) - 1.0) / 2.0))
+    angle = math.acos(c)
+    v = np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+    if angle < 1e-9:
+        return 0.5 * v
+    if math.pi - angle < 1e-6:  # 180 degrees: the axis from the symmetric part
+        w, V = np.linalg.eigh(0.5 * (E + E.T))
+        return angle * V[:, int(np.argmax(w))]
+    return angle / (2.0 * math.sin(angle)) * v
+
+
+def _tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(n, a)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(n, t1)
+
+
+class _Qp:
+    """A dense QP ``min 1/2 x'Hx + g'x  s.t.  lba <= A x <= uba`` solved by a CasADi conic plugin."""
+
+    def __init__(self, nx: int, na: int, solver: str) -> None:
+        import casadi as ca
+
+        self.nx, self.na, self.solver = nx, na, solver
+        opts: dict[str, Any] = {"error_on_fail": False}
+        if solver == "qpoases":
+            opts.update(printLevel="none", sparse=False)
+        elif solver == "osqp":
+            opts.update(osqp={"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True,
+                              "max_iter": 20000})
+        elif solver == "proxqp":
+            opts.update(proxqp={"eps_abs": 1e-9})
+        elif solver == "hpipm":
+            opts.update(hpipm={"tol_stat": 1e-10, "tol_eq": 1e-10, "tol_ineq": 1e-10, "tol_comp": 1e-10,
+                               "mode": "robust"})
+        elif solver == "daqp":
+            pass
+        elif solver not in ("qrqp", "highs"):
+            raise ControllerError(f"solver must be one of qpoases, osqp, proxqp, hpipm, daqp, qrqp, highs; "
+                                  f"got {solver!r}")
+        if solver == "qrqp":
+            opts.update(print_iter=False, print_header=False)
+        self.f = ca.conic("qp", solver, {"h": ca.Sparsity.dense(nx, nx), "a": ca.Sparsity.dense(na, nx)}, opts)
+
+    def solve(self, H: np.ndarray, g: np.ndarray, A: np.ndarray, lba: np.ndarray, uba: np.ndarray
+              ) -> tuple[np.ndarray, bool, str]:
+        r = self.f(h=H, g=g, a=A, lba=lba, uba=uba)
+        st = self.f.stats()
+        x = np.asarray(r["x"]).reshape(-1)
+        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(x)))
+        return x, ok, str(st.get("return_status", ""))
+
+
+class WholeBodyController:
+    """Feedforward + feedback QP controller (App. B) of a MuJoCo manikin built by :func:`build_mujoco`.
+
+    Args:
+        mjmodel: the compiled model.
+        index: its :class:`MjcfIndex`.
+        contacts: the contact set.
+        reference: the posture to hold (and its forces).
+        weights: objective weights (sec. 4 defaults).
+        gains: PD gains.
+        solver: CasADi conic plugin (``"qpoases"``, ``"daqp"``, ``"osqp"``, ``"proxqp"``, ``"hpipm"``).
+        thorax: body the thorax task acts on; head: body of the head task.
+    """
+
+    def __init__(self, mjmodel: mujoco.MjModel, index: MjcfIndex, contacts: Sequence[ContactPoint],
+                 reference: ControlReference, *, weights: ControllerWeights | None = None,
+                 gains: ControllerGains | None = None, solver: str = "qpoases", thorax: str = "thorax",
+                 head: str = "head") -> None:
+        import mujoco
+
+        self._mj = mujoco
+        self.m = mjmodel
+        self.index = index
+        self.contacts = tuple(contacts)
+        if not self.contacts:
+            raise ControllerError("contacts is empty: give the support points (ContactPoint) of the posture")
+        for c in self.contacts:
+            if not (c.mu >= 0 and math.isfinite(c.mu)):
+                raise ControllerError(f"contact {c.support!r}: mu={c.mu!r} must be >= 0")
+        self.ref = reference
+        self.w = weights or ControllerWeights()
+        self.k = gains or ControllerGains()
+        self.nv = int(mjmodel.nv)
+        self.a = np.asarray(index.dof_adr, int)
+        self.b = np.arange(index.free_dof_adr, index.free_dof_adr + 6)
+        self.n = len(self.a)
+        self.npt = len(self.contacts)
+        self.pelvis = index.body("pelvis")
+        self.thorax = index.body(thorax)
+        self.head = index.body(head)
+        self.mass = float(sum(mjmodel.body_mass))
+        act = np.asarray(index.actuator_id, int)
+        self.tau_lo = mjmodel.actuator_forcerange[act, 0].copy()
+        self.tau_hi = mjmodel.actuator_forcerange[act, 1].copy()
+        self.weight = self.mass * 9.81
+        #: torque scale of the gravity term: capacity in the direction of the reference torque
+        self.tau_scale = np.zeros(self.n)
+        self.tau_ref = (np.zeros(self.n) if reference.torques is None
+                        else np.asarray(reference.torques, float).reshape(self.n))
+        self.tau_scale = np.maximum(np.where(self.tau_ref >= 0, self.tau_hi, -self.tau_lo), 1.0)
+        # friction pyramid rows per point: n.f >= dmin ; (mu' n -+ t_i).f >= 0 (mu' inscribed: mu / sqrt 2)
+        rows = []
+        for c in self.contacts:
+            n = np.asarray(c.normal, float) / np.linalg.norm(c.normal)
+            t1, t2 = _tangents(n)
+            mu = c.mu / math.sqrt(2.0)
+            rows.append(np.array([n, mu * n - t1, mu * n + t1, mu * n - t2, mu * n + t2]))
+        self.E = np.zeros((5 * self.npt, 3 * self.npt))
+        for i, R in enumerate(rows):
+            self.E[5 * i: 5 * i + 5, 3 * i: 3 * i + 3] = R
+        self.e_lo = np.tile([self.k.min_normal_force, 0, 0, 0, 0], self.npt).astype(float)
+        # contact-acceleration directions: the first point of a body all 3, later points of the same
+        # body only across the line to the first one (the along-line component is implied: rigid body)
+        self.supports = sorted({c.support for c in self.contacts})
+        self.p0 = np.zeros((self.npt, 3))
+        self._first: dict[int, int] = {}
+        for i, c in enumerate(self.contacts):
+            self._first.setdefault(c.body, i)
+        self.nff = self.nv + 3 * self.npt
+        nacc = sum(3 if self._first[c.body] == i else 2 for i, c in enumerate(self.contacts))
+        self.nacc = nacc
+        self.qp_ff = _Qp(self.nff, 6 + nacc + 5 * self.npt + self.n, solver)
+        self.qp_ff_soft = _Qp(self.nff, 6 + 5 * self.npt + self.n, solver)
+        self.ne = len(reference.end_effectors)
+        self.nfb = 9 + 6 * self.ne + 3 * self.npt
+        self.qp_fb = _Qp(self.nfb, 6 + 5 * self.npt, solver)
+        self.solver = solver
+        self._jp = np.zeros((3, self.nv))
+        self._jr = np.zeros((3, self.nv))
+        self._M = np.zeros((self.nv, self.nv))
+        self.reset_anchor = True
+
+    # ------------------------------------------------------------------ model queries
+    def _point(self, d: mujoco.MjData, c: ContactPoint) -> np.ndarray:
+        return d.xpos[c.body] + d.xmat[c.body].reshape(3, 3) @ c.local
+
+    def anchor(self, d: mujoco.MjData) -> None:
+        """Take the current contact-point positions as the ones to hold (Baumgarte anchor)."""
+        for i, c in enumerate(self.contacts):
+            self.p0[i] = self._point(d, c)
+        self.reset_anchor = False
+
+    def _contact_terms(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        mj = self._mj
+        Jc = np.zeros((3 * self.npt, self.nv))
+        bias = np.zeros(3 * self.npt)  # desired J_c qdd
+        jd = np.zeros((3, self.nv))
+        for i, c in enumerate(self.contacts):
+            p = self._point(d, c)
+            mj.mj_jac(self.m, d, self._jp, None, p, c.body)
+            mj.mj_jacDot(self.m, d, jd, None, p, c.body)
+            J = self._jp.copy()
+            v = J @ d.qvel
+            Jc[3 * i: 3 * i + 3] = J
+            bias[3 * i: 3 * i + 3] = -(jd @ d.qvel) - self.k.contact_kd * v - self.k.contact_kp * (p - self.p0[i])
+        return Jc, bias, self._acc_selector(d)
+
+    def _acc_selector(self, d: mujoco.MjData) -> np.ndarray:
+        Sel = np.zeros((self.nacc, 3 * self.npt))
+        r = 0
+        for i, c in enumerate(self.contacts):
+            f = self._first[c.body]
+            if f == i:
+                Sel[r: r + 3, 3 * i: 3 * i + 3] = np.eye(3)
+                r += 3
+            else:
+                line = self._point(d, c) - self._point(d, self.contacts[f])
+                line /= max(np.linalg.norm(line), 1e-12)
+                u1, u2 = _tangents(line)
+                Sel[r, 3 * i: 3 * i + 3] = u1
+                Sel[r + 1, 3 * i: 3 * i + 3] = u2
+                r += 2
+        return Sel
+
+    # ------------------------------------------------------------------ one step
+    def step(self, d: mujoco.MjData) -> ControlStep:
+        """Torques for the current state of ``d`` (kinematics and bias forces must be current,
+        e.g. after ``mj_forward`` or ``mj_step1``).
+
+        Returns:
+            The :class:`ControlStep`; its ``tau`` (q order) goes to ``d.ctrl[index.actuator_id]``.
+        """
+        t0 = time.perf_counter()
+        mj, m, w, k = self._mj, self.m, self.w, self.k
+        if self.reset_anchor:
+            self.anchor(d)
+        nv, a, b, npt = self.nv, self.a, self.b, self.npt
+        mj.mj_fullM(m, d, self._M)
+        M = self._M
+        h = d.qfrc_bias - d.qfrc_passive
+        Jc, cbias, Sel = self._contact_terms(d)
+        # task Jacobians
+        Jcom = np.zeros((3, nv))
+        mj.mj_jacSubtreeCom(m, d, Jcom, self.pelvis)
+        com = d.subtree_com[self.pelvis].copy()
+        Jth = np.zeros((3, nv))
+        mj.mj_jacBody(m, d, None, Jth, self.thorax)
+        Jhd = np.zeros((3, nv))
+        mj.mj_jacBody(m, d, None, Jhd, self.head)
+        Jee = []
+        wext = np.zeros(nv)
+        for e in self.ref.end_effectors:
+            jp, jr = np.zeros((3, nv)), np.zeros((3, nv))
+            mj.mj_jacSite(m, d, jp, jr, e.site)
+            J6 = np.vstack([jp, jr])
+            Jee.append(J6)
+            wext += J6.T @ np.concatenate([-np.asarray(e.force, float), -np.asarray(e.moment, float)])
+        e_dyn = h - wext  # M qdd + e_dyn = S^T tau + Jc^T f
+        # ---------------- feedforward QP: x = [qdd, f]
+        nff = self.nff
+        D = np.hstack([M, -Jc.T])  # D x + e_dyn = S^T tau  ->  tau = D[a] x + e_dyn[a]
+        Da, ea = D[a], e_dyn[a]
+        H = np.zeros((nff, nff))
+        g = np.zeros(nff)
+
+        def add(Ablk: np.ndarray, rhs: np.ndarray, weight: float, cols: slice) -> None:
+            H[cols, cols] += weight * Ablk.T @ Ablk
+            g[cols] -= weight * Ablk.T @ rhs
+
+        qs, fs = slice(0, nv), slice(nv, nff)
+        add(Jcom, np.zeros(3), w.com, qs)
+        add(Jth, np.zeros(3), w.thorax, qs)
+        add(Jhd, np.zeros(3), w.head, qs)
+        for J6 in Jee:
+            add(J6, np.zeros(6), w.hand, qs)
+        H[qs, qs] += w.posture * np.eye(nv)
+        # torques toward the reference static torques, normalised by the capacity in their direction
+        Ds = Da / self.tau_scale[:, None]
+        H += w.gravity * Ds.T @ Ds
+        g += w.gravity * Ds.T @ ((ea - self.tau_ref) / self.tau_scale)
+        # support forces toward the references (sum over each support's points)
+        for s in self.supports:
+            idx = [i for i, c in enumerate(self.contacts) if c.support == s]
+            P = np.zeros((3, 3 * npt))
+            for i in idx:
+                P[:, 3 * i: 3 * i + 3] = np.eye(3)
+            fr = np.asarray(self.ref.support_forces.get(s, np.zeros(3)), float)
+            add(P / self.weight, fr / self.weight, w.contact, fs)
+        H[fs, fs] += w.regularisation * np.eye(3 * npt)
+        # constraints
+        A_base = D[b]
+        A_fc = np.hstack([np.zeros((5 * npt, nv)), self.E])
+        A_acc = np.hstack([Sel @ Jc, np.zeros((self.nacc, 3 * npt))])
+        lb = np.concatenate([-e_dyn[b], Sel @ cbias, self.e_lo, self.tau_lo - ea])
+        ub = np.concatenate([-e_dyn[b], Sel @ cbias, np.full(5 * npt, np.inf), self.tau_hi - ea])
+        A = np.vstack([A_base, A_acc, A_fc, Da])
+        x, ok, st_ff = self.qp_ff.solve(H, g, A, lb, ub)
+        relaxed = False
+        if not ok:
+            relaxed = True
+            Hs, gs = H.copy(), g.copy()
+            Ac = Jc
+            Hs[qs, qs] += w.contact_acceleration * Ac.T @ Ac
+            gs[qs] -= w.contact_acceleration * Ac.T @ cbias
+            As = np.vstack([A_base, A_fc, Da])
+            lbs = np.concatenate([-e_dyn[b], self.e_lo, self.tau_lo - ea])
+            ubs = np.concatenate([-e_dyn[b], np.full(5 * npt, np.inf), self.tau_hi - ea])
+            x, ok, st_ff = self.qp_ff_soft.solve(Hs, gs, As, lbs, ubs)
+            if not ok:  # not even that: hold the reference torques, no planned acceleration
+                x = np.concatenate([np.zeros(nv), np.zeros(3 * npt)])
+        qdd, f = x[:nv], x[nv:]
+        tau_ff = Da @ x + ea
+        # ---------------- feedback QP: z = [F_com, G_thorax, G_head, W_ee..., df]
+        z_d, z_w = [], []
+        Minv = np.linalg.inv(M)
+        zeta = k.damping_ratio
+
+        def pd(J: np.ndarray, err: np.ndarray, hz: float) -> np.ndarray:
+            L = np.linalg.inv(J @ Minv @ J.T + 1e-9 * np.eye(len(J)))
+            wn = 2 * math.pi * hz
+            return L @ (wn * wn * err - 2 * zeta * wn * (J @ d.qvel))
+
+        z_d.append(pd(Jcom, self.ref.com - com, k.com_hz))
+        z_w.append(np.full(3, w.com))
+        Rth = d.xmat[self.thorax].reshape(3, 3)
+        z_d.append(pd(Jth, rotation_error(self.ref.thorax_rotation, Rth), k.thorax_hz))
+        z_w.append(np.full(3, w.thorax))
+        Rhd = d.xmat[self.head].reshape(3, 3)
+        z_d.append(pd(Jhd, rotation_error(self.ref.head_rotation, Rhd), k.head_hz))
+        z_w.append(np.full(3, w.head))
+        Jfb = [Jcom, Jth, Jhd]
+        for e, J6 in zip(self.ref.end_effectors, Jee, strict=True):
+            p = d.site_xpos[e.site]
+            if e.rotation is not None:
+                err = np.concatenate([e.position - p, rotation_error(e.rotation, d.site_xmat[e.site].reshape(3, 3))])
+                z_d.append(pd(J6, err, k.ee_hz))
+            else:
+                z_d.append(np.concatenate([pd(J6[:3], e.position - p, k.ee_hz), np.zeros(3)]))
+            z_w.append(np.full(6, w.hand))
+            Jfb.append(J6)
+        z_d.append(np.zeros(3 * npt))
+        z_w.append(np.full(3 * npt, w.contact))
+        zd, zw = np.concatenate(z_d), np.concatenate(z_w)
+        Jw = np.vstack(Jfb)  # (9 + 6 ne) x nv
+        B = np.hstack([Jw.T, -Jc.T])  # generalised force of z
+        Hf = np.diag(zw)
+        gf = -zw * zd
+        Af = np.vstack([B[b], np.hstack([np.zeros((5 * npt, self.nfb - 3 * npt)), self.E])])
+        lbf = np.concatenate([np.zeros(6), self.e_lo - self.E @ f])
+        ubf = np.concatenate([np.zeros(6), np.full(5 * npt, np.inf)])
+        z, ok_fb, st_fb = self.qp_fb.solve(Hf, gf, Af, lbf, ubf)
+        if not ok_fb:
+            z = np.zeros(self.nfb)
+        df = z[self.nfb - 3 * npt:]
+        # posture torques (B.13): K e + D de per DOF, K = M_jj w^2
+        qref = self.ref.qpos[self.index.qpos_adr]
+        q = d.qpos[self.index.qpos_adr]
+        # effective joint inertia 1 / (M^-1)_jj: the inertia a joint torque meets with the rest free
+        Mjj = 1.0 / np.diag(Minv)[a]
+        wp = 2 * math.pi * k.posture_hz
+        tau_post = Mjj * (wp * wp * (qref - q) - 2 * k.damping_ratio * wp * d.qvel[a])
+        tau_fb = (B @ z)[a] + tau_post
+        tau = np.clip(tau_ff + tau_fb, self.tau_lo, self.tau_hi)
+        return ControlStep(tau=tau, tau_ff=tau_ff, tau_fb=tau_fb, qdd=qdd, forces=f.reshape(npt, 3),
+                           force_corrections=df.reshape(npt, 3), relaxed=relaxed, status=(st_ff, st_fb),
+                           wall_time_s=time.perf_counter() - t0)
