@@ -190,15 +190,22 @@ class _Solver:
         # collision constraints enter only when a penetration shows (cheaper problems otherwise)
         plain = replace(self.options, keep_out_slots=0)
         r = self.predictor.predict(self.task, stance=stance, supports=supports, options=plain, initial=initial)
+        allowed = self.allowed(supports, objects)
+        tol = self.selection.collision_tolerance
         if initial is not None:
-            # the problem is non-convex: also start from the default postures, keep the better optimum
+            # the problem is non-convex: also start from the default postures; keep the better
+            # optimum, a collision-free one before one that penetrates
             r2 = self.predictor.predict(self.task, stance=stance, supports=supports, options=plain)
-            if r2.feasible and (not r.feasible or r2.lambda_overall < r.lambda_overall):
+
+            def score(x: PostureResult) -> tuple[bool, bool, float]:
+                free = self.checker is None or not x.segment_frames or \
+                    self.checker.max_depth(x.segment_frames, allowed=allowed) <= tol
+                return (not x.feasible, not free, x.lambda_overall)
+
+            if r2.feasible and score(r2) < score(r):
                 r = r2
         if self.checker is None or not r.segment_frames:
             return r, float("nan")
-        allowed = self.allowed(supports, objects)
-        tol = self.selection.collision_tolerance
         keep: dict[tuple[str, str, int], KeepOut] = {}
         for _ in range(COLLISION_ROUNDS):
             if not r.feasible or not self.checker.penetrations(r.segment_frames, allowed=allowed, tolerance=tol):
