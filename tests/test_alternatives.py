@@ -37,8 +37,9 @@ def scenario_runs():
 
 def _no_penetration(b, ps: PostureSet) -> None:
     """Independent coal check: no feasible posture penetrates an object deeper than 5 mm except at
-    its designated contacts (support site's segment on the support's object; the task segment on
-    the object holding the target; sitting: pelvis and thighs on the seat)."""
+    its designated contacts (support site's segment on the support's object, the wrist end of the
+    forearm for palms; the task segment (and forearm) on the object holding the target; sitting:
+    pelvis and thighs on the seat)."""
     checker = CollisionChecker(b.model, b.environment)
     task_seg = b.model.site(b.task.end_effector).segment
     for a in ps.feasible:
@@ -50,7 +51,8 @@ def _no_penetration(b, ps: PostureSet) -> None:
                 allowed |= {(seg, obj), (seg.replace("hand", "forearm"), obj)}
         for o in b.environment.objects:
             if _mesh_distance(o.mesh, b.task.target.position) <= 0.03:
-                allowed |= {(task_seg, o.name), ("pelvis", o.name), ("r_thigh", o.name), ("l_thigh", o.name)}
+                allowed |= {(task_seg, o.name), (task_seg.replace("hand", "forearm"), o.name),
+                            ("pelvis", o.name), ("r_thigh", o.name), ("l_thigh", o.name)}
         depth = checker.max_depth(a.result.segment_frames, allowed=allowed)
         assert depth <= 0.005, (a.id, a.supports, depth)
 

@@ -169,8 +169,11 @@ class _Solver:
         out = []
         task_seg = m.site(self.task.end_effector).segment
         seated = self.task.end_effector in SEATED_SITES
+        hand_task = self.task.end_effector.endswith(("_palm", "_grip"))
         for o in self.target_objects:
             out.append((task_seg, o))
+            if hand_task:   # the wrist end of the forearm, as for palm supports
+                out.append((task_seg.replace("hand", "forearm"), o))
             if seated:   # sitting: pelvis and thighs rest on the seat
                 out += [("pelvis", o), ("r_thigh", o), ("l_thigh", o)]
         for c, o in zip(supports, objects, strict=True):
