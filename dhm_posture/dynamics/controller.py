@@ -9,8 +9,8 @@ Each control step solves two quadratic programs, as in the paper:
    (``a`` the hinge rows), so the equation holds exactly on the hinge rows and the six
    floating-base rows are equality constraints. Further constraints: zero contact-point
    accelerations ``J_c qdd + Jdot_c qd = -kd v_c - kp (p_c - p_c0)`` (the right-hand side is a
-   Baumgarte stabilisation of the drift), linearised friction cones (4-sided pyramid inscribed in
-   the cone of ``mu``, minimum normal force ``d_c``), and the actuator limits
+   Baumgarte stabilisation of the drift), linearised friction cones (4-sided pyramid of slope
+   ``0.95 mu``, one tangent along the support's reference tangential force; minimum normal force ``d_c``), and the actuator limits
    ``-tau_neg <= tau <= tau_pos``. Objective: planned task accelerations (COM, thorax, head,
    end-effectors; zero for a hold), joint accelerations toward zero, torques toward the reference
    static torques (the *gravity compensation* term of sec. 3.3 item 7) and support forces toward
@@ -125,6 +125,7 @@ class ControllerGains:
         damping_ratio: zeta [-].
         contact_kp, contact_kd: Baumgarte terms of the contact-acceleration constraint [1/s^2], [1/s].
         min_normal_force: d_c of B.7: normal force margin at each contact point [N].
+        cone_margin: the pyramid's faces have slope ``cone_margin * mu`` [-].
     """
 
     com_hz: float = 1.0
@@ -136,6 +137,7 @@ class ControllerGains:
     contact_kp: float = 100.0
     contact_kd: float = 20.0
     min_normal_force: float = 0.0
+    cone_margin: float = 0.95
 
 
 @dataclass(frozen=True)
@@ -336,12 +338,20 @@ class WholeBodyController:
         self.tau_ref = (np.zeros(self.n) if reference.torques is None
                         else np.asarray(reference.torques, float).reshape(self.n))
         self.tau_scale = np.maximum(np.where(self.tau_ref >= 0, self.tau_hi, -self.tau_lo), 1.0)
-        # friction pyramid rows per point: n.f >= dmin ; (mu' n -+ t_i).f >= 0 (mu' inscribed: mu / sqrt 2)
+        # friction pyramid rows per point: n.f >= d_c ; |t_i.f| <= mu' n.f, mu' = cone_margin * mu. The first
+        # tangent is along the tangential part of the support's reference force, so that a reference force
+        # inside Coulomb's cone lies inside the pyramid too.
         rows = []
         for c in self.contacts:
             n = np.asarray(c.normal, float) / np.linalg.norm(c.normal)
-            t1, t2 = _tangents(n)
-            mu = c.mu / math.sqrt(2.0)
+            fr = np.asarray(reference.support_forces.get(c.support, np.zeros(3)), float)
+            ft = fr - (fr @ n) * n
+            if np.linalg.norm(ft) > 1e-6 * max(1.0, float(np.linalg.norm(fr))):
+                t1 = ft / np.linalg.norm(ft)
+                t2 = np.cross(n, t1)
+            else:
+                t1, t2 = _tangents(n)
+            mu = c.mu * self.k.cone_margin
             rows.append(np.array([n, mu * n - t1, mu * n + t1, mu * n - t2, mu * n + t2]))
         self.E = np.zeros((5 * self.npt, 3 * self.npt))
         for i, R in enumerate(rows):
@@ -351,12 +361,15 @@ class WholeBodyController:
         # body only across the line to the first one (the along-line component is implied: rigid body)
         self.supports = sorted({c.support for c in self.contacts})
         self.p0 = np.zeros((self.npt, 3))
-        self._first: dict[int, int] = {}
+        # contact-acceleration rows per body: one point 3 rows; two points 3 + 2 (the component along
+        # the line between them is implied by rigidity); three or more: the body's 6-D acceleration
+        self._groups: dict[int, list[int]] = {}
         for i, c in enumerate(self.contacts):
-            self._first.setdefault(c.body, i)
+            self._groups.setdefault(c.body, []).append(i)
+        self.nacc = sum(3 if len(g) == 1 else 5 if len(g) == 2 else 6 for g in self._groups.values())
+        self.R0: dict[int, np.ndarray] = {}
         self.nff = self.nv + 3 * self.npt
-        nacc = sum(3 if self._first[c.body] == i else 2 for i, c in enumerate(self.contacts))
-        self.nacc = nacc
+        nacc = self.nacc
         self.qp_ff = _Qp(self.nff, 6 + nacc + 5 * self.npt + self.n, solver)
         self.qp_ff_soft = _Qp(self.nff, 6 + 5 * self.npt + self.n, solver)
         self.ne = len(reference.end_effectors)
@@ -373,42 +386,54 @@ class WholeBodyController:
         return d.xpos[c.body] + d.xmat[c.body].reshape(3, 3) @ c.local
 
     def anchor(self, d: mujoco.MjData) -> None:
-        """Take the current contact-point positions as the ones to hold (Baumgarte anchor)."""
+        """Take the current contact-point positions (and contact-body orientations) as the ones to hold."""
         for i, c in enumerate(self.contacts):
             self.p0[i] = self._point(d, c)
+        for body in self._groups:
+            self.R0[body] = d.xmat[body].reshape(3, 3).copy()
         self.reset_anchor = False
 
     def _contact_terms(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        mj = self._mj
-        Jc = np.zeros((3 * self.npt, self.nv))
-        bias = np.zeros(3 * self.npt)  # desired J_c qdd
-        jd = np.zeros((3, self.nv))
-        for i, c in enumerate(self.contacts):
-            p = self._point(d, c)
-            mj.mj_jac(self.m, d, self._jp, None, p, c.body)
-            mj.mj_jacDot(self.m, d, jd, None, p, c.body)
-            J = self._jp.copy()
-            v = J @ d.qvel
-            Jc[3 * i: 3 * i + 3] = J
-            bias[3 * i: 3 * i + 3] = -(jd @ d.qvel) - self.k.contact_kd * v - self.k.contact_kp * (p - self.p0[i])
-        return Jc, bias, self._acc_selector(d)
-
-    def _acc_selector(self, d: mujoco.MjData) -> np.ndarray:
-        Sel = np.zeros((self.nacc, 3 * self.npt))
+        """``(J_c, A_acc, b_acc)``: point Jacobians (3 per point) and the contact-acceleration rows
+        ``A_acc qdd = b_acc``."""
+        mj, k = self._mj, self.k
+        nv = self.nv
+        Jc = np.zeros((3 * self.npt, nv))
+        A = np.zeros((self.nacc, nv))
+        rhs = np.zeros(self.nacc)
+        jdp, jdr, jr = np.zeros((3, nv)), np.zeros((3, nv)), np.zeros((3, nv))
+        qd = d.qvel
         r = 0
-        for i, c in enumerate(self.contacts):
-            f = self._first[c.body]
-            if f == i:
-                Sel[r: r + 3, 3 * i: 3 * i + 3] = np.eye(3)
-                r += 3
-            else:
-                line = self._point(d, c) - self._point(d, self.contacts[f])
-                line /= max(np.linalg.norm(line), 1e-12)
+        for body, idx in self._groups.items():
+            pts = [self._point(d, self.contacts[i]) for i in idx]
+            for i, p in zip(idx, pts, strict=True):
+                mj.mj_jac(self.m, d, self._jp, None, p, body)
+                Jc[3 * i: 3 * i + 3] = self._jp
+            i0, p0 = idx[0], pts[0]
+            J0 = Jc[3 * i0: 3 * i0 + 3]
+            mj.mj_jacDot(self.m, d, jdp, jdr, p0, body)
+            lin = -(jdp @ qd) - k.contact_kd * (J0 @ qd) - k.contact_kp * (p0 - self.p0[i0])
+            if len(idx) >= 3:
+                mj.mj_jac(self.m, d, None, jr, p0, body)
+                err = rotation_error(self.R0[body], d.xmat[body].reshape(3, 3))
+                A[r: r + 3], A[r + 3: r + 6] = J0, jr
+                rhs[r: r + 3] = lin
+                rhs[r + 3: r + 6] = -(jdr @ qd) - k.contact_kd * (jr @ qd) + k.contact_kp * err
+                r += 6
+                continue
+            A[r: r + 3], rhs[r: r + 3] = J0, lin
+            r += 3
+            if len(idx) == 2:
+                i1, p1 = idx[1], pts[1]
+                J1 = Jc[3 * i1: 3 * i1 + 3]
+                mj.mj_jacDot(self.m, d, jdp, None, p1, body)
+                lin1 = -(jdp @ qd) - k.contact_kd * (J1 @ qd) - k.contact_kp * (p1 - self.p0[i1])
+                line = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
                 u1, u2 = _tangents(line)
-                Sel[r, 3 * i: 3 * i + 3] = u1
-                Sel[r + 1, 3 * i: 3 * i + 3] = u2
+                U = np.array([u1, u2])
+                A[r: r + 2], rhs[r: r + 2] = U @ J1, U @ lin1
                 r += 2
-        return Sel
+        return Jc, A, rhs
 
     # ------------------------------------------------------------------ one step
     def step(self, d: mujoco.MjData) -> ControlStep:
@@ -426,7 +451,7 @@ class WholeBodyController:
         mj.mj_fullM(m, d, self._M)
         M = self._M
         h = d.qfrc_bias - d.qfrc_passive
-        Jc, cbias, Sel = self._contact_terms(d)
+        Jc, Aacc, bacc = self._contact_terms(d)
         # task Jacobians
         Jcom = np.zeros((3, nv))
         mj.mj_jacSubtreeCom(m, d, Jcom, self.pelvis)
@@ -478,18 +503,17 @@ class WholeBodyController:
         # constraints
         A_base = D[b]
         A_fc = np.hstack([np.zeros((5 * npt, nv)), self.E])
-        A_acc = np.hstack([Sel @ Jc, np.zeros((self.nacc, 3 * npt))])
-        lb = np.concatenate([-e_dyn[b], Sel @ cbias, self.e_lo, self.tau_lo - ea])
-        ub = np.concatenate([-e_dyn[b], Sel @ cbias, np.full(5 * npt, np.inf), self.tau_hi - ea])
+        A_acc = np.hstack([Aacc, np.zeros((self.nacc, 3 * npt))])
+        lb = np.concatenate([-e_dyn[b], bacc, self.e_lo, self.tau_lo - ea])
+        ub = np.concatenate([-e_dyn[b], bacc, np.full(5 * npt, np.inf), self.tau_hi - ea])
         A = np.vstack([A_base, A_acc, A_fc, Da])
         x, ok, st_ff = self.qp_ff.solve(H, g, A, lb, ub)
         relaxed = False
         if not ok:
             relaxed = True
             Hs, gs = H.copy(), g.copy()
-            Ac = Jc
-            Hs[qs, qs] += w.contact_acceleration * Ac.T @ Ac
-            gs[qs] -= w.contact_acceleration * Ac.T @ cbias
+            Hs[qs, qs] += w.contact_acceleration * Aacc.T @ Aacc
+            gs[qs] -= w.contact_acceleration * Aacc.T @ bacc
             As = np.vstack([A_base, A_fc, Da])
             lbs = np.concatenate([-e_dyn[b], self.e_lo, self.tau_lo - ea])
             ubs = np.concatenate([-e_dyn[b], np.full(5 * npt, np.inf), self.tau_hi - ea])

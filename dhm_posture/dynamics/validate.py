@@ -59,6 +59,8 @@ __all__ = ["PAD_SIZE_M", "ValidationError", "ValidationResult", "ValidationToler
 
 #: size of the pad put under a non-floor support when no environment is given (length, width, thickness) [m]
 PAD_SIZE_M = (0.25, 0.25, 0.04)
+#: thickness of the box added under each foot (the capsule alone rolls on its line contact) [m]
+SOLE_BOX_THICKNESS_M = 0.02
 #: floor friction when the posture names none [-]
 DEFAULT_FLOOR_MU = 0.5
 
@@ -252,26 +254,52 @@ def _pads(supports: list[dict[str, Any]]) -> Environment | None:
 def _contact_points(model: HumanModel, index: Any, supports: list[dict[str, Any]]) -> list[ContactPoint]:
     sk = model.skeleton
     sites = {s.name: s for s in sk.sites}
-    segs = {s.name: s for s in sk.segments}
     pts = []
     for s in supports:
         st = sites[s["site"]]
         body = index.body(st.segment)
         p_site = np.asarray(st.position, float)
         if s["site"].endswith("_sole"):
-            n_s = np.asarray(st.rotation, float)[:, 2]
-            c0, c1, _ = segs[st.segment].capsule
-            for c in (c0, c1):
-                c = np.asarray(c, float)
-                pts.append(ContactPoint(s["site"], body, c - ((c - p_site) @ n_s) * n_s, s["normal"], s["mu"]))
+            (x0, x1), hw, z = _sole_box(model, st.segment)
+            for x in (x0, x1):
+                for y in (-hw, hw):
+                    pts.append(ContactPoint(s["site"], body, np.array([x, y, z]), s["normal"], s["mu"]))
         else:
             pts.append(ContactPoint(s["site"], body, p_site, s["normal"], s["mu"]))
     return pts
 
 
-def _shrink_hand_capsules(mjm: Any, model: HumanModel, supports: list[dict[str, Any]]) -> None:
+def _sole_box(model: HumanModel, foot: str) -> tuple[tuple[float, float], float, float]:
+    """``((x_heel, x_toe), half_width, z_sole)`` of the sole box of segment ``foot`` (foot frame) [m]:
+    from the heel site to the toe site, as wide as the foot capsule's diameter, bottom at the sole."""
+    sites = {s.name: s for s in model.skeleton.sites if s.segment == foot}
+    side = foot[0]
+    heel, toe = np.asarray(sites[f"{side}_heel"].position, float), np.asarray(sites[f"{side}_toe"].position, float)
+    seg = next(s for s in model.skeleton.segments if s.name == foot)
+    return (float(heel[0]), float(toe[0])), float(seg.capsule[2]), float(heel[2])
+
+
+def _build_model(model: HumanModel, env: Environment | None, supports: list[dict[str, Any]], *,
+                 physics_dt: float, floor_mu: float) -> tuple[Any, Any]:
+    """The MuJoCo model of the validation: :func:`build_mujoco`'s, plus a sole box on each foot and
+    the hand capsules of palm/grip supports thinned to their site (see the module docstring)."""
     import mujoco
 
+    from dhm_posture.dynamics.mjcf import BODY_CONAFFINITY, BODY_CONTYPE, to_mjcf
+
+    base, idx = build_mujoco(model, env, timestep=physics_dt, floor_mu=floor_mu)
+    spec = mujoco.MjSpec.from_string(to_mjcf(model, environment=env, timestep=physics_dt, floor_mu=floor_mu))
+    for foot in ("r_foot", "l_foot"):
+        (x0, x1), hw, z = _sole_box(model, foot)
+        g = spec.body(foot).add_geom()
+        g.name = f"{foot}_sole_box"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        th = SOLE_BOX_THICKNESS_M / 2
+        g.size = [(x1 - x0) / 2, hw, th]
+        g.pos = [(x0 + x1) / 2, 0.0, z + th]
+        g.contype, g.conaffinity = BODY_CONTYPE, BODY_CONAFFINITY
+        g.mass = 0.0
+        g.density = 0.0
     sites = {s.name: s for s in model.skeleton.sites}
     segs = {s.name: s for s in model.skeleton.segments}
     for s in supports:
@@ -285,8 +313,13 @@ def _shrink_hand_capsules(mjm: Any, model: HumanModel, supports: list[dict[str, 
         t = 0.0 if not u.any() else float(np.clip((p - p0) @ u / (u @ u), 0.0, 1.0))
         dist = float(np.linalg.norm(p - (p0 + t * u)))
         if dist < r:
-            g = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_GEOM, f"{st.segment}_capsule")
-            mjm.geom_size[g, 0] = max(dist, 1e-3)
+            geom = spec.geom(f"{st.segment}_capsule")
+            geom.size = [max(dist, 1e-3), geom.size[1], geom.size[2]]
+    mjm = spec.compile()
+    # the added geoms change no body, joint, site or actuator id: the index stays valid
+    if (mjm.nq, mjm.nv, mjm.nu, mjm.nbody, mjm.nsite) != (base.nq, base.nv, base.nu, base.nbody, base.nsite):
+        raise ValidationError("internal: the validation model does not match build_mujoco's")  # pragma: no cover
+    return mjm, idx
 
 
 # --------------------------------------------------------------------------- validate
@@ -294,7 +327,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
              hold_s: float = 3.0, task_force: bool = True, control_dt: float = 0.01,
              physics_dt: float = 0.002, weights: ControllerWeights | None = None,
              gains: ControllerGains | None = None, tolerances: ValidationTolerances | None = None,
-             solver: str = "qpoases", floor_mu: float | None = None) -> ValidationResult:
+             solver: str = "qpoases", floor_mu: float | None = None, impratio: float = 10.0) -> ValidationResult:
     """Hold the predicted posture in MuJoCo under the controller and judge it.
 
     Args:
@@ -310,6 +343,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
         tolerances: thresholds of the verdict.
         solver: QP solver (CasADi conic plugin).
         floor_mu: floor friction [-] (default: the posture's floor contacts' mu).
+        impratio: MuJoCo's frictional-to-normal impedance ratio (higher: stiffer friction, less creep).
 
     Returns:
         A :class:`ValidationResult`.
@@ -333,8 +367,11 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
     env = environment if environment is not None else _pads(supports)
     fmu = floor_mu if floor_mu is not None else next((s["mu"] for s in supports if s["surface"] == "floor"),
                                                      DEFAULT_FLOOR_MU)
-    mjm, idx = build_mujoco(model, env, timestep=physics_dt, floor_mu=float(fmu))
-    _shrink_hand_capsules(mjm, model, supports)
+    mjm, idx = _build_model(model, env, supports, physics_dt=physics_dt, floor_mu=float(fmu))
+    # Coulomb's (elliptic) cone and a high impedance ratio: MuJoCo's soft friction creeps under a
+    # sustained tangential load with the default impratio=1 (tens of mm in a 2 s hold)
+    mjm.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    mjm.opt.impratio = float(impratio)
     d = mujoco.MjData(mjm)
     d.qpos[:] = idx.qpos(model, q, root="pelvis", T_root=Tp, nq=mjm.nq)
     d.qvel[:] = 0.0
