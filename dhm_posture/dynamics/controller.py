@@ -37,8 +37,10 @@ the feedback QP). If the feedforward QP is infeasible (a posture that cannot be 
 would have to pull or slide), it is solved again with the contact accelerations as a heavily
 weighted objective instead of a constraint, and the step is flagged ``relaxed``.
 
-QP solver: CasADi's ``conic`` interface; the default, qpOASES, was the fastest of the plugins
-installed (see ``benchmarks/bench_controller.py``).
+QP solver: each QP is first tried with one active-set step from the previous step's active set
+(a KKT solve; exact when its solution is primal and dual feasible, which is the rule in a hold),
+else solved by a CasADi ``conic`` plugin: DAQP by default, the fastest of the installed plugins
+on these problems (``benchmarks/bench_controller.py`` times them).
 """
 
 from __future__ import annotations
@@ -253,7 +255,14 @@ def _tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Qp:
-    """A dense QP ``min 1/2 x'Hx + g'x  s.t.  lba <= A x <= uba`` solved by a CasADi conic plugin."""
+    """A dense QP ``min 1/2 x'Hx + g'x  s.t.  lba <= A x <= uba``.
+
+    Fast path (an active-set step warm-started from the previous call's active set, then from the
+    empty set): solve the KKT system with the equality rows and the working set as equalities;
+    if the solution satisfies every inequality and the working-set multipliers have the right
+    sign, it is *the* optimum (KKT conditions of a convex QP). Otherwise the QP goes to a CasADi
+    conic plugin and its active set is kept for the next call.
+    """
 
     def __init__(self, nx: int, na: int, solver: str) -> None:
         import casadi as ca
@@ -267,24 +276,64 @@ class _Qp:
                               "max_iter": 20000})
         elif solver == "proxqp":
             opts.update(proxqp={"eps_abs": 1e-9})
-        elif solver == "hpipm":
-            opts.update(hpipm={"tol_stat": 1e-10, "tol_eq": 1e-10, "tol_ineq": 1e-10, "tol_comp": 1e-10,
-                               "mode": "robust"})
-        elif solver == "daqp":
-            pass
-        elif solver not in ("qrqp", "highs"):
-            raise ControllerError(f"solver must be one of qpoases, osqp, proxqp, hpipm, daqp, qrqp, highs; "
-                                  f"got {solver!r}")
+        elif solver not in ("daqp", "qrqp", "highs"):
+            raise ControllerError(f"solver must be one of daqp, qpoases, proxqp, osqp, qrqp, highs; got {solver!r}")
         if solver == "qrqp":
             opts.update(print_iter=False, print_header=False)
+        if solver == "highs":
+            opts.update(highs={"output_flag": False})
         self.f = ca.conic("qp", solver, {"h": ca.Sparsity.dense(nx, nx), "a": ca.Sparsity.dense(na, nx)}, opts)
+        self.active: np.ndarray = np.zeros(0, dtype=int)  # signed row index + 1: +lower, -upper
+        self.fast_path = True
+        self.last_path = ""
+
+    def _kkt(self, H: np.ndarray, g: np.ndarray, A: np.ndarray, lba: np.ndarray, uba: np.ndarray,
+             eq: np.ndarray, work: np.ndarray, tol: float) -> np.ndarray | None:
+        rows = np.concatenate([eq, np.abs(work) - 1]).astype(int)
+        rhs = np.concatenate([lba[eq], np.where(work > 0, lba[np.abs(work) - 1], uba[np.abs(work) - 1])])
+        Ae = A[rows]
+        ne = len(rows)
+        K = np.zeros((self.nx + ne, self.nx + ne))
+        K[: self.nx, : self.nx] = H
+        K[: self.nx, self.nx:] = -Ae.T
+        K[self.nx:, : self.nx] = Ae
+        try:
+            sol = np.linalg.solve(K, np.concatenate([-g, rhs]))
+        except np.linalg.LinAlgError:
+            return None
+        x, lam = sol[: self.nx], sol[self.nx:]
+        if not np.all(np.isfinite(sol)):
+            return None
+        lw = lam[len(eq):]
+        if np.any(lw[work > 0] < -tol) or np.any(lw[work < 0] > tol):
+            return None
+        Ax = A @ x
+        scale = 1.0 + np.abs(np.where(np.isfinite(lba), lba, 0.0)) + np.abs(np.where(np.isfinite(uba), uba, 0.0))
+        if np.any(Ax < lba - tol * scale) or np.any(Ax > uba + tol * scale):
+            return None
+        return x
 
     def solve(self, H: np.ndarray, g: np.ndarray, A: np.ndarray, lba: np.ndarray, uba: np.ndarray
               ) -> tuple[np.ndarray, bool, str]:
+        eq = np.flatnonzero(lba == uba)
+        tol = 1e-9
+        if self.fast_path:
+            for work in ((self.active, np.zeros(0, dtype=int)) if len(self.active) else (self.active,)):
+                x = self._kkt(H, g, A, lba, uba, eq, work, tol)
+                if x is not None:
+                    self.active = work
+                    self.last_path = "kkt"
+                    return x, True, "Successful return (active-set step)"
         r = self.f(h=H, g=g, a=A, lba=lba, uba=uba)
         st = self.f.stats()
         x = np.asarray(r["x"]).reshape(-1)
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(x)))
+        self.last_path = self.solver
+        if ok:
+            Ax = A @ x
+            lo = np.flatnonzero((lba != uba) & np.isfinite(lba) & (np.abs(Ax - lba) <= 1e-7 * (1 + np.abs(lba))))
+            hi = np.flatnonzero((lba != uba) & np.isfinite(uba) & (np.abs(Ax - uba) <= 1e-7 * (1 + np.abs(uba))))
+            self.active = np.concatenate([lo + 1, -(hi + 1)]).astype(int)
         return x, ok, str(st.get("return_status", ""))
 
 
@@ -298,13 +347,14 @@ class WholeBodyController:
         reference: the posture to hold (and its forces).
         weights: objective weights (sec. 4 defaults).
         gains: PD gains.
-        solver: CasADi conic plugin (``"qpoases"``, ``"daqp"``, ``"osqp"``, ``"proxqp"``, ``"hpipm"``).
+        solver: CasADi conic plugin for the QPs the active-set step does not settle (``"daqp"``,
+            ``"qpoases"``, ``"proxqp"``, ``"osqp"``, ``"qrqp"``, ``"highs"``).
         thorax: body the thorax task acts on; head: body of the head task.
     """
 
     def __init__(self, mjmodel: mujoco.MjModel, index: MjcfIndex, contacts: Sequence[ContactPoint],
                  reference: ControlReference, *, weights: ControllerWeights | None = None,
-                 gains: ControllerGains | None = None, solver: str = "qpoases", thorax: str = "thorax",
+                 gains: ControllerGains | None = None, solver: str = "daqp", thorax: str = "thorax",
                  head: str = "head") -> None:
         import mujoco
 

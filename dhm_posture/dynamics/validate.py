@@ -19,6 +19,9 @@ Set-up:
 * the palm sites lie inside our hand capsule (it stands for the hand and fingers); for a palm or
   grip support the hand capsule's radius in the MuJoCo model is reduced to the site's distance
   from the capsule axis, so that MuJoCo's contact is made at the site;
+* the forearm of a supporting hand does not collide with the world (environment and floor): the
+  static model's contact is at the palm site and the forearm capsule may overlap the surface
+  near the wrist;
 * the task: ``result.task["force"]``/``["moment"]`` are exerted by the body on the
   environment; the body receives the opposite, applied as ``xfrc_applied`` at the site, updated
   every physics step.
@@ -58,7 +61,7 @@ if TYPE_CHECKING:
 __all__ = ["PAD_SIZE_M", "ValidationError", "ValidationResult", "ValidationTolerances", "validate"]
 
 #: size of the pad put under a non-floor support when no environment is given (length, width, thickness) [m]
-PAD_SIZE_M = (0.25, 0.25, 0.04)
+PAD_SIZE_M = (0.12, 0.12, 0.04)
 #: thickness of the box added under each foot (the capsule alone rolls on its line contact) [m]
 SOLE_BOX_THICKNESS_M = 0.02
 #: floor friction when the posture names none [-]
@@ -101,7 +104,8 @@ class ValidationResult:
     Attributes:
         verdict: ``"holds"`` or ``"fails"``.
         reason: the failed checks (empty when it holds).
-        hold_s: simulated time [s]; control_dt_s, physics_dt_s: steps [s].
+        hold_s: simulated time [s] (shorter than asked when the manikin fell: the simulation
+            stops at the fall); control_dt_s, physics_dt_s: steps [s].
         com_drift_m: largest horizontal COM displacement from the start [m].
         pelvis_drop_m: largest drop of the pelvis origin [m].
         supports: per support site: ``mu``, ``max_friction_ratio`` (tangential / normal of
@@ -315,6 +319,10 @@ def _build_model(model: HumanModel, env: Environment | None, supports: list[dict
         if dist < r:
             geom = spec.geom(f"{st.segment}_capsule")
             geom.size = [max(dist, 1e-3), geom.size[1], geom.size[2]]
+        parent = seg.parent
+        if parent is not None and st.segment.endswith("_hand"):
+            ex = spec.add_exclude()
+            ex.bodyname1, ex.bodyname2 = parent, "world"
     mjm = spec.compile()
     # the added geoms change no body, joint, site or actuator id: the index stays valid
     if (mjm.nq, mjm.nv, mjm.nu, mjm.nbody, mjm.nsite) != (base.nq, base.nv, base.nu, base.nbody, base.nsite):
@@ -327,7 +335,8 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
              hold_s: float = 3.0, task_force: bool = True, control_dt: float = 0.01,
              physics_dt: float = 0.002, weights: ControllerWeights | None = None,
              gains: ControllerGains | None = None, tolerances: ValidationTolerances | None = None,
-             solver: str = "qpoases", floor_mu: float | None = None, impratio: float = 10.0) -> ValidationResult:
+             solver: str = "daqp", floor_mu: float | None = None, impratio: float = 10.0,
+             noslip_iterations: int = 5) -> ValidationResult:
     """Hold the predicted posture in MuJoCo under the controller and judge it.
 
     Args:
@@ -344,6 +353,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
         solver: QP solver (CasADi conic plugin).
         floor_mu: floor friction [-] (default: the posture's floor contacts' mu).
         impratio: MuJoCo's frictional-to-normal impedance ratio (higher: stiffer friction, less creep).
+        noslip_iterations: iterations of MuJoCo's no-slip solver (removes the creep of soft friction).
 
     Returns:
         A :class:`ValidationResult`.
@@ -372,6 +382,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
     # sustained tangential load with the default impratio=1 (tens of mm in a 2 s hold)
     mjm.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     mjm.opt.impratio = float(impratio)
+    mjm.opt.noslip_iterations = int(noslip_iterations)
     d = mujoco.MjData(mjm)
     d.qpos[:] = idx.qpos(model, q, root="pelvis", T_root=Tp, nq=mjm.nq)
     d.qvel[:] = 0.0
@@ -477,6 +488,9 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
         for s in sup_names:
             dp = d.site_xpos[sup_site[s]] - p0[s]
             SLIP_[s] = max(SLIP_[s], float(np.linalg.norm(dp[:2])))
+        if z0 - z_min > tol.fall_drop_m:  # fallen: the rest of the hold tells nothing more
+            nsteps = k + 1
+            break
         if ees:
             ee_err = max(ee_err, float(np.linalg.norm(d.site_xpos[site_id] - ees[0].position)))
             ee_ang = max(ee_ang, math.degrees(float(np.linalg.norm(
