@@ -1,0 +1,146 @@
+"""Whole-body QP controller (App. B): one step against MuJoCo's own dynamics and the friction pyramid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dhm_posture import HumanModel
+from dhm_posture.dynamics.controller import (
+    ContactPoint,
+    ControllerError,
+    ControllerWeights,
+    ControlReference,
+    EndEffectorTarget,
+    WholeBodyController,
+    rotation_error,
+)
+from dhm_posture.dynamics.validate import _build_model, _contact_points, _supports
+from dhm_posture.solve import PosturePredictor, PostureResult, Target, Task
+
+mujoco = pytest.importorskip("mujoco")
+
+PUSH = Task("r_palm", Target([0.65, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0])
+
+
+@pytest.fixture(scope="module")
+def push(male: HumanModel) -> PostureResult:
+    r = PosturePredictor(male).predict(PUSH)
+    assert r.feasible, r.reason
+    return r
+
+
+def _setup(model: HumanModel, r: PostureResult, *, floor: bool = True, mu: float | None = None,
+           solver: str = "daqp"):
+    sup = _supports(r, model)
+    if mu is not None:
+        for s in sup:
+            s["mu"] = mu
+    if floor:
+        mjm, idx = _build_model(model, None, sup, physics_dt=0.002, floor_mu=0.5)
+    else:  # no MuJoCo contacts: mj_inverse is then the bare rigid-body dynamics M qdd + h
+        from dhm_posture.dynamics.mjcf import build_mujoco
+
+        mjm, idx = build_mujoco(model, floor=False)
+    d = mujoco.MjData(mjm)
+    q = np.array([r.joint_angles[n] for n in model.dof_names])
+    d.qpos[:] = idx.qpos(model, q, root="pelvis", T_root=np.array(r.segment_frames["pelvis"]), nq=mjm.nq)
+    mujoco.mj_forward(mjm, d)
+    site = idx.site("r_palm")
+    ee = EndEffectorTarget(site, d.site_xpos[site].copy(), d.site_xmat[site].reshape(3, 3).copy(),
+                           np.asarray(PUSH.force, float))
+    ref = ControlReference(qpos=d.qpos.copy(), com=d.subtree_com[idx.body("pelvis")].copy(),
+                           thorax_rotation=d.xmat[idx.body("thorax")].reshape(3, 3).copy(),
+                           head_rotation=d.xmat[idx.body("head")].reshape(3, 3).copy(), end_effectors=(ee,),
+                           support_forces={s["site"]: s["force"] for s in sup},
+                           torques=np.array([r.torques[n] for n in model.dof_names]))
+    pts = _contact_points(model, idx, sup)
+    return mjm, idx, d, WholeBodyController(mjm, idx, pts, ref, solver=solver), sup
+
+
+def test_one_step_satisfies_dynamics_and_friction_pyramid(male: HumanModel, push: PostureResult) -> None:
+    mjm, idx, d, ctrl, sup = _setup(male, push, floor=False, mu=0.25)  # low mu: the cone matters
+    rng = np.random.default_rng(1)
+    d.qvel[:] = rng.normal(0, 0.05, mjm.nv)  # a moving state: Coriolis and Jdot terms are non-zero
+    mujoco.mj_forward(mjm, d)
+    st = ctrl.step(d)
+    # independent check: MuJoCo's inverse dynamics of the planned acceleration
+    d.qacc[:] = st.qdd
+    mujoco.mj_inverse(mjm, d)
+    gen = np.zeros(mjm.nv)
+    gen[idx.dof_adr] = st.tau_ff
+    jp = np.zeros((3, mjm.nv))
+    for c, f in zip(ctrl.contacts, st.forces, strict=True):
+        p = d.xpos[c.body] + d.xmat[c.body].reshape(3, 3) @ c.local
+        mujoco.mj_jac(mjm, d, jp, None, p, c.body)
+        gen += jp.T @ f
+    site = idx.site("r_palm")
+    mujoco.mj_jacSite(mjm, d, jp, None, site)
+    gen += jp.T @ (-np.asarray(PUSH.force, float))
+    W = male.total_mass * 9.81
+    assert np.abs(d.qfrc_inverse - gen).max() <= 1e-8 * W
+    # friction pyramid (first tangent along the support's reference tangential force), torque limits
+    for c, f in zip(ctrl.contacts, st.forces, strict=True):
+        n = c.normal / np.linalg.norm(c.normal)
+        fr = next(s["force"] for s in sup if s["site"] == c.support)
+        t1 = fr - (fr @ n) * n
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(n, t1)
+        fn = f @ n
+        assert fn >= -1e-9
+        assert abs(f @ t1) <= 0.95 * 0.25 * fn + 1e-9 and abs(f @ t2) <= 0.95 * 0.25 * fn + 1e-9
+    assert np.all(st.tau_ff >= ctrl.tau_lo - 1e-9) and np.all(st.tau_ff <= ctrl.tau_hi + 1e-9)
+    # the support forces carry the weight (the planned accelerations of this moving state are small)
+    assert st.forces.sum(axis=0)[2] == pytest.approx(W, rel=0.05)
+
+
+def test_active_set_step_equals_the_conic_solver(male: HumanModel, push: PostureResult) -> None:
+    """The fast path (KKT solve from the previous active set) returns the QP optimum of DAQP/qpOASES."""
+    _, _, d1, fast, _ = _setup(male, push, mu=0.25)
+    _, _, d2, slow, _ = _setup(male, push, mu=0.25, solver="qpoases")
+    for q in (slow.qp_ff, slow.qp_ff_soft, slow.qp_fb):
+        q.fast_path = False
+    rng = np.random.default_rng(5)
+    v = rng.normal(0, 0.05, d1.qvel.shape)
+    for d in (d1, d2):
+        d.qvel[:] = v
+        mujoco.mj_forward(fast.m, d)
+    for _ in range(2):  # the second call starts from the first's active set
+        a, b = fast.step(d1), slow.step(d2)
+        assert np.abs(a.qdd - b.qdd).max() <= 1e-6 * (1 + np.abs(b.qdd).max())
+        assert np.abs(a.forces - b.forces).max() <= 1e-6 * male.total_mass * 9.81
+        assert np.abs(a.tau - b.tau).max() <= 1e-5
+    assert fast.qp_ff.last_path == "kkt" and slow.qp_ff.last_path == "qpoases"
+
+
+def test_at_rest_in_the_reference_the_torques_are_the_static_ones(male: HumanModel, push: PostureResult) -> None:
+    """At the reference posture, at rest, tau = the static solver's torques (gravity + task load)."""
+    _, _, d, ctrl, _ = _setup(male, push)
+    st = ctrl.step(d)
+    static = np.array([push.torques[n] for n in male.dof_names])
+    assert np.abs(st.tau - static).max() <= 0.01 * np.abs(static).max()
+    assert np.abs(st.tau_fb).max() <= 1e-6 * np.abs(static).max()  # no error: no feedback
+
+
+def test_rotation_error_is_the_rotation_vector() -> None:
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        Ra, Rb = Rotation.random(2, random_state=rng).as_matrix()
+        ref = Rotation.from_matrix(Ra @ Rb.T).as_rotvec()
+        assert np.abs(rotation_error(Ra, Rb) - ref).max() <= 1e-7
+    R = Rotation.from_rotvec([0, 0, np.pi - 1e-9]).as_matrix()
+    assert np.linalg.norm(rotation_error(R, np.eye(3))) == pytest.approx(np.pi, abs=1e-6)
+
+
+def test_bad_input_raises(male: HumanModel, push: PostureResult) -> None:
+    mjm, idx, _d, ctrl, _ = _setup(male, push)
+    with pytest.raises(ControllerError, match="contacts"):
+        WholeBodyController(mjm, idx, [], ctrl.ref)
+    with pytest.raises(ControllerError, match="mu"):
+        WholeBodyController(mjm, idx, [ContactPoint("x", 1, np.zeros(3), np.array([0, 0, 1.0]), -1.0)], ctrl.ref)
+    with pytest.raises(ControllerError, match="ControllerWeights.com"):
+        ControllerWeights(com=-1.0)
+    with pytest.raises(ControllerError, match="solver"):
+        WholeBodyController(mjm, idx, ctrl.contacts, ctrl.ref, solver="cplexx")
