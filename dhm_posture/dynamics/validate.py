@@ -112,7 +112,8 @@ class ValidationResult:
             the support's total force, where the normal force > contact_lost_n), ``min_normal_force_n``,
             ``mean_force_n`` (world, on the body), ``reference_force_n``, ``slip_m`` (largest
             horizontal displacement of the site), ``lost_fraction``.
-        peak_torques: largest |torque| per DOF over the hold [N m].
+        peak_torques: largest |torque| per DOF over the hold after ``settle_s`` [N m] (the first
+            steps carry the transient of the contacts settling).
         capacity_ratio: per DOF, the largest torque / capacity in its direction [-].
         peak_capacity_ratio: the largest of those; saturated_fraction: per saturated DOF, the
             fraction of the hold spent at the limit.
@@ -122,6 +123,8 @@ class ValidationResult:
         other_contact_force_n: largest total force of body-environment contacts outside the
             supports (a knee touching a table...) [N].
         controller_step_s: median wall time of one control step [s].
+        initial_penetration_m: deepest penetration of a body part outside the supports into the
+            workstation or floor at the start [m] (the static solver's collision model is coarser).
         dof_names, support_names: orders of the series.
         t: times [s] (one per control step); joint_angles, torques (applied), com: series
             (steps x n); contact_forces: per support, (steps x 3) [N] measured in MuJoCo.
@@ -145,6 +148,7 @@ class ValidationResult:
     relaxed_steps: int
     other_contact_force_n: float
     controller_step_s: float
+    initial_penetration_m: float = 0.0
     dof_names: list[str] = field(default_factory=list)
     support_names: list[str] = field(default_factory=list)
     t: list[float] = field(default_factory=list)
@@ -387,6 +391,16 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
     d.qpos[:] = idx.qpos(model, q, root="pelvis", T_root=Tp, nq=mjm.nq)
     d.qvel[:] = 0.0
     mujoco.mj_forward(mjm, d)
+    # deepest penetration of body geoms outside the supports into the world at the start
+    sup_bodies = {idx.body(next(st.segment for st in model.skeleton.sites if st.name == s["site"]))
+                  for s in supports}
+    penetration, pen_body = 0.0, ""
+    for con in d.contact[: d.ncon]:
+        b1, b2 = int(mjm.geom_bodyid[con.geom1]), int(mjm.geom_bodyid[con.geom2])
+        body = b2 if b1 == 0 else b1 if b2 == 0 else -1
+        if body > 0 and body not in sup_bodies and -con.dist > penetration:
+            penetration = float(-con.dist)
+            pen_body = mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_BODY, body) or ""
     # references
     task = result.task or {}
     ees: list[EndEffectorTarget] = []
@@ -533,7 +547,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
             fails.append(f"{s}: friction ratio {ratio:.2f} > mu {s_d['mu']:.2f}")
     names = list(model.dof_names)
     lo, hi = ctrl.tau_lo, ctrl.tau_hi
-    peak = np.max(np.abs(TAU_), axis=0) if nsteps else np.zeros(n)
+    peak = np.max(np.abs(TAU_[settle]), axis=0) if settle.any() else np.zeros(n)
     ratio_t = np.where(TAU_ >= 0, TAU_ / np.where(hi > 0, hi, np.inf), TAU_ / np.where(lo < 0, lo, -np.inf))
     cap = np.max(ratio_t, axis=0) if nsteps else np.zeros(n)
     sat = (ratio_t >= 1.0 - 1e-9)[settle] if settle.any() else np.zeros((0, n), bool)
@@ -544,6 +558,8 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
         fails.append("over-strength: at the torque limit " + ", ".join(worst_sat[:4]))
     if ees and ee_err > tol.ee_error_m:
         fails.append(f"end-effector left the target by {ee_err * 1000:.0f} mm")
+    if fails and penetration > 0.005:
+        fails.append(f"(the posture starts with the {pen_body} {penetration * 1000:.0f} mm inside the workstation)")
     return ValidationResult(
         verdict="fails" if fails else "holds", reason="; ".join(fails), hold_s=float(nsteps * control_dt),
         control_dt_s=control_dt, physics_dt_s=physics_dt, com_drift_m=com_drift, pelvis_drop_m=pelvis_drop,
@@ -552,6 +568,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
         saturated_fraction=saturated, static_torques=dict(result.torques), ee_error_m=ee_err if ees else float("nan"),
         ee_angle_error_deg=ee_ang if ees else float("nan"), relaxed_steps=relaxed,
         other_contact_force_n=float(other.max()) if nsteps else 0.0,
-        controller_step_s=float(np.median(times)) if times else float("nan"), dof_names=names,
+        controller_step_s=float(np.median(times)) if times else float("nan"),
+        initial_penetration_m=penetration, dof_names=names,
         support_names=sup_names, t=T_.tolist(), joint_angles=Q_.tolist(), torques=TAU_.tolist(),
         contact_forces={s: v.tolist() for s, v in CF_.items()}, com=COM_.tolist())

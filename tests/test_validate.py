@@ -1,0 +1,168 @@
+"""Time-domain validation of static postures in MuJoCo (hold under the QP controller)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from dhm_posture import HumanModel
+from dhm_posture.contact import PlanarRegion
+from dhm_posture.dynamics.validate import ValidationError, ValidationResult, validate
+from dhm_posture.environment.meshes import Environment, EnvironmentObject
+from dhm_posture.solve import PosturePredictor, PostureResult, SupportContact, Target, Task
+
+pytest.importorskip("mujoco")
+
+G = 9.81
+#: table top 0.9 m high, x 0.3..0.9, y 0..0.6 (left of the manikin, in front)
+TABLE = PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (0.6, 0.6), mu=0.5)
+#: lift 200 N at arm's length in front: the body receives 200 N down at the right palm
+LIFT = Task("r_palm", Target([0.65, -0.25, 1.0], z_axis=[0, 0, 1]), force=[0, 0, 200])
+
+
+@pytest.fixture(scope="module")
+def predictor(male: HumanModel) -> PosturePredictor:
+    return PosturePredictor(male)
+
+
+@pytest.fixture(scope="module")
+def table_env() -> Environment:
+    box = trimesh.creation.box(extents=[0.6, 0.6, 0.9])
+    box.apply_translation([0.6, 0.3, 0.45])
+    return Environment((EnvironmentObject("table", box, mu=0.5),))
+
+
+def _zmp(model: HumanModel, r: PostureResult, supports: list) -> np.ndarray:
+    """ZMP [m] of posture ``r`` under its task force and the given (position, force-on-body) supports,
+    from the moment balance about the world origin (independent of the solver's ZMP)."""
+    q = np.array([r.joint_angles[n] for n in model.dof_names])
+    Tp = np.array(r.segment_frames["pelvis"])
+    c = model.center_of_mass(q, root="pelvis", T_root=Tp)
+    p = model.site_poses(q, root="pelvis", T_root=Tp)[r.task["end_effector"]][:3, 3]
+    W = model.total_mass * G
+    Fb = -np.asarray(r.task["force"], float)
+    M = np.cross(c, [0, 0, -W]) + np.cross(p, Fb)
+    Rz = W - Fb[2]
+    for pos, f in supports:
+        M += np.cross(pos, f)
+        Rz -= f[2]
+    return np.array([M[1] / Rz, -M[0] / Rz])
+
+
+def _torque_tol(model: HumanModel, name: str, tau: float) -> float:
+    """5 % of the torque + 2 % of the DOF's capacity [N m]."""
+    d = model.dof(name)
+    return 0.05 * abs(tau) + 0.02 * max(d.tau_pos, d.tau_neg)
+
+
+def test_neutral_stance_holds_five_seconds(predictor: PosturePredictor, male: HumanModel) -> None:
+    r = predictor.predict(None)
+    assert r.feasible
+    v = validate(r, male, hold_s=5.0)
+    assert v.verdict == "holds", v.reason
+    assert v.hold_s == pytest.approx(5.0)
+    assert v.com_drift_m <= 0.005
+    assert v.pelvis_drop_m <= 0.005
+    W = male.total_mass * G
+    for s, x in v.supports.items():
+        assert x["slip_m"] <= 1e-3, s
+        assert x["max_friction_ratio"] <= x["mu"]
+        # each sole carries half the weight, as in the static solution
+        assert x["mean_force_n"][2] == pytest.approx(W / 2, rel=0.01)
+    # measured MuJoCo contact forces sum to the weight at every recorded step after the settling
+    F = sum(np.array(f) for f in v.contact_forces.values())
+    t = np.array(v.t)
+    assert np.abs(F[t > 0.1, 2] - W).max() <= 0.01 * W
+    # peak joint torques of the hold vs the static torques: within 5 % + 2 % of the capacity
+    for n, tau in r.torques.items():
+        assert abs(v.peak_torques[n] - abs(tau)) <= _torque_tol(male, n, tau), n
+    assert v.peak_capacity_ratio < 0.2
+    # series shapes and JSON round trip
+    assert np.array(v.joint_angles).shape == (len(v.t), male.n_dof) == np.array(v.torques).shape
+    back = ValidationResult.from_dict(json.loads(v.to_json()))
+    assert back.verdict == v.verdict and back.com == v.com
+    assert "t" not in v.summary() and v.summary()["verdict"] == "holds"
+
+
+def test_push_holds_with_static_torques_and_forces(predictor: PosturePredictor, male: HumanModel) -> None:
+    """A 50 N forward push: the hold reproduces the static support forces and torques."""
+    task = Task("r_palm", Target([0.65, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0])
+    r = predictor.predict(task)
+    assert r.feasible
+    v = validate(r, male, hold_s=2.0)
+    assert v.verdict == "holds", v.reason
+    assert v.ee_error_m <= 0.005
+    for s, x in v.supports.items():
+        ref = np.array(x["reference_force_n"])
+        assert np.abs(np.array(x["mean_force_n"]) - ref).max() <= 0.02 * male.total_mass * G, s
+    big = {n: t for n, t in r.torques.items() if abs(t) >= 5.0}
+    assert len(big) >= 5
+    for n, tau in r.torques.items():
+        assert abs(v.peak_torques[n] - abs(tau)) <= _torque_tol(male, n, tau), n
+    assert max(abs(v.peak_torques[n] - abs(t)) / abs(t) for n, t in big.items()) <= 0.10
+
+
+def test_unsupported_posture_fails_and_its_supported_alternative_holds(
+        predictor: PosturePredictor, male: HumanModel) -> None:
+    """Without a workstation the hand support gets a pad (the predicted posture was solved without
+    the table's body, so the whole table would overlap the thigh)."""
+    sup = predictor.predict(LIFT, supports=[SupportContact("l_palm", TABLE)])
+    assert sup.feasible, sup.reason
+    palm = next(c for c in sup.contacts if c.site == "l_palm")
+    assert palm.normal_force > 50.0  # the hand really leans on the table
+    # the same posture without its hand support: its ZMP is outside the FSR (the feet alone)
+    from shapely.geometry import Point, Polygon
+
+    fsr = Polygon(np.array(sup.fsr)[:, :2])
+    z_with = _zmp(male, sup, [(np.array(palm.position), np.array(palm.force))])
+    assert np.abs(z_with - np.array(sup.zmp[:2])).max() <= 1e-6  # our ZMP formula agrees with the solver
+    z_without = _zmp(male, sup, [])
+    assert not fsr.contains(Point(z_without)) and fsr.exterior.distance(Point(z_without)) > 0.01
+    unsupported = dataclasses.replace(sup, contacts=[c for c in sup.contacts if c.site != "l_palm"])
+    bad = validate(unsupported, male, hold_s=3.0)
+    assert bad.verdict == "fails"
+    assert "fall" in bad.reason or "balance" in bad.reason
+    assert bad.com_drift_m > 0.03
+    good = validate(sup, male, hold_s=3.0)
+    assert good.verdict == "holds", good.reason
+    assert good.com_drift_m <= 0.005
+    assert good.supports["l_palm"]["min_normal_force_n"] > 50.0
+    assert good.supports["l_palm"]["slip_m"] <= 0.005
+    assert good.ee_error_m <= 0.01
+
+
+def test_overlap_with_the_workstation_is_reported(predictor: PosturePredictor, male: HumanModel,
+                                                 table_env: Environment) -> None:
+    """The lift posture solved without the table's body overlaps the full table (thigh, pelvis)."""
+    sup = predictor.predict(LIFT, supports=[SupportContact("l_palm", TABLE)])
+    v = validate(sup, male, table_env, hold_s=0.3)
+    assert v.initial_penetration_m > 0.05
+    none = validate(sup, male, hold_s=0.3)  # the pad under the palm only
+    assert none.initial_penetration_m == 0.0
+
+
+def test_task_force_off_changes_the_load(predictor: PosturePredictor, male: HumanModel) -> None:
+    """Holding the 50 N push posture without its force: the feet no longer carry a 50 N shear."""
+    task = Task("r_palm", Target([0.65, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0])
+    r = predictor.predict(task)
+    v = validate(r, male, hold_s=0.5, task_force=False)
+    shear = sum(np.array(x["mean_force_n"]) for x in v.supports.values())[0]
+    assert abs(shear) < 10.0
+    on = validate(r, male, hold_s=0.5)
+    assert sum(np.array(x["mean_force_n"]) for x in on.supports.values())[0] == pytest.approx(50.0, abs=2.0)
+
+
+def test_bad_input_raises(predictor: PosturePredictor, male: HumanModel) -> None:
+    r = predictor.predict(None)
+    with pytest.raises(ValidationError, match="hold_s"):
+        validate(r, male, hold_s=0.0)
+    with pytest.raises(ValidationError, match="physics_dt"):
+        validate(r, male, physics_dt=0.003)
+    with pytest.raises(ValidationError, match="segment_frames"):
+        validate(dataclasses.replace(r, segment_frames={}), male)
+    with pytest.raises(ValidationError, match="joint_angles"):
+        validate(dataclasses.replace(r, joint_angles={}), male)
