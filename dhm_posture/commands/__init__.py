@@ -7,7 +7,7 @@ import importlib
 from types import ModuleType
 
 #: module names (in ``dhm_posture.commands``) in the order they are listed by ``--help``
-COMMANDS: tuple[str, ...] = ("model", "urdf", "solve", "features", "schema", "report", "view")
+COMMANDS: tuple[str, ...] = ("model", "urdf", "solve", "features", "schema", "report", "view", "validate")
 
 
 def load_commands() -> list[ModuleType]:

@@ -1,0 +1,160 @@
+"""``dhm-posture validate``: hold every posture of a results folder in MuJoCo and record the verdict.
+
+The folder is one written by ``dhm-posture solve`` (``summary.json`` and ``posture_<id>.json``).
+Each posture is started at rest in MuJoCo with its supports and task force and held for
+``--hold`` seconds by the whole-body QP controller
+(:func:`~dhm_posture.dynamics.validate.validate`). The figures (verdict, reason, COM drift,
+slip and friction per support, peak torques against capacity, end-effector error) are added to
+the posture file under the key ``validation``; the verdict and its reason are added to the
+posture's row of ``summary.json`` (``validation``, ``validation_reason``). ``--series`` also
+writes the time series (joint angles, torques, contact forces, COM) as
+``validation_<id>.json``.
+
+The workstation comes from ``--scenario FILE`` (the scenario the folder was solved from, with
+``--variant``); its manikin is then used too. Without ``--scenario`` the manikin is rebuilt
+from each posture's ``manikin`` record and there are no workstation objects: only the floor, and
+a small pad under each support that is not on the floor (see
+:data:`~dhm_posture.dynamics.validate.PAD_SIZE_M`), so collisions with the workstation are not
+checked. A posture that fails is a normal result (exit status 0); bad input exits with 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from dhm_posture.errors import DhmPostureError
+
+NAME = "validate"
+HELP = "hold the postures of a results folder in a MuJoCo simulation and add the verdicts"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("results_dir", type=Path, help="folder with summary.json and posture_<id>.json")
+    p.add_argument("--hold", type=float, default=3.0, help="simulated hold time [s] (default 3)")
+    p.add_argument("--scenario", type=Path, default=None,
+                   help="the scenario file the folder was solved from (workstation and manikin); "
+                        "default: floor and a pad under each non-floor support")
+    p.add_argument("--variant", default=None, help="variant of the scenario")
+    p.add_argument("--only", action="append", metavar="ID", help="validate only this posture id (repeatable)")
+    p.add_argument("--series", action="store_true", help="also write validation_<id>.json with the time series")
+
+
+def _clean(v: Any) -> Any:
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_clean(x) for x in v]
+    return v
+
+
+def _put(path: Path, data: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(_clean(data), indent=1))
+    tmp.replace(path)
+
+
+def _fmt(v: Any, scale: float = 1.0, digits: int = 1) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{float(v) * scale:.{digits}f}"
+
+
+def validate_folder(results_dir: Path, *, hold_s: float = 3.0, scenario: Path | None = None,
+                    variant: str | None = None, only: list[str] | None = None,
+                    series: bool = False) -> list[dict[str, Any]]:
+    """Validate the postures of ``results_dir``, update its files and return one row per posture.
+
+    Args:
+        results_dir: a folder written by :func:`~dhm_posture.environment.alternatives.write_results`.
+        hold_s: simulated hold [s].
+        scenario: scenario file (workstation and manikin); ``None``: floor and pads.
+        variant: scenario variant.
+        only: posture ids to validate (default all rows of ``summary.json``).
+        series: write ``validation_<id>.json`` with the time series.
+
+    Returns:
+        Rows ``{"id", "supports", "verdict", "reason", "com_drift_m", "peak_capacity_ratio",
+        "controller_step_s"}``.
+
+    Raises:
+        DhmPostureError: a missing or malformed folder, or an unknown id.
+    """
+    from dhm_posture.assess._loads import model_for
+    from dhm_posture.dynamics.validate import validate
+    from dhm_posture.solve.result import PostureResult
+
+    folder = Path(results_dir)
+    summary_path = folder / "summary.json"
+    if not summary_path.is_file():
+        raise DhmPostureError(f"{folder}: no summary.json; give a folder written by 'dhm-posture solve'")
+    try:
+        rows = json.loads(summary_path.read_text())
+        ids = [str(r["id"]) for r in rows]
+    except (ValueError, KeyError, TypeError) as e:
+        raise DhmPostureError(f"{summary_path}: not a posture summary ({e})") from None
+    if only:
+        unknown = sorted(set(only) - set(ids))
+        if unknown:
+            raise DhmPostureError(f"--only: unknown posture id(s) {', '.join(unknown)}; the folder has {', '.join(ids)}")
+    model = environment = None
+    if scenario is not None:
+        from dhm_posture.scenario import load_scenario
+
+        built = load_scenario(scenario).build(variant)
+        model, environment = built.model, built.environment
+    out = []
+    for row in rows:
+        pid = str(row["id"])
+        if only and pid not in only:
+            continue
+        path = folder / str(row.get("file") or f"posture_{pid}.json")
+        if not path.is_file():
+            raise DhmPostureError(f"{path}: missing posture file of id {pid!r}")
+        data = json.loads(path.read_text())
+        data.pop("validation", None)  # a previous run's
+        result = PostureResult.from_dict(data)
+        v = validate(result, model_for(result, model), environment, hold_s=hold_s)
+        summary = v.summary()
+        summary["hold_requested_s"] = hold_s
+        summary["environment"] = "scenario" if environment is not None else "floor and support pads"
+        data["validation"] = summary
+        _put(path, data)
+        if series:
+            _put(folder / f"validation_{pid}.json", v.to_dict())
+        row["validation"] = v.verdict
+        row["validation_reason"] = v.reason
+        out.append({"id": pid, "supports": list(row.get("supports") or []), "verdict": v.verdict,
+                    "reason": v.reason, "com_drift_m": v.com_drift_m, "peak_capacity_ratio": v.peak_capacity_ratio,
+                    "controller_step_s": v.controller_step_s})
+    _put(summary_path, rows)
+    return out
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """id, supports, verdict, COM drift [mm], peak torque / capacity, reason."""
+    head = ("id", "supports", "verdict", "COM drift [mm]", "peak torque/capacity", "reason")
+    body = [(r["id"], ", ".join(r["supports"]) or "(none)", r["verdict"], _fmt(r["com_drift_m"], 1000.0),
+             _fmt(r["peak_capacity_ratio"], 1.0, 2), r["reason"]) for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)), "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(b, widths, strict=True)) for b in body]
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.hold) and args.hold > 0):
+        raise DhmPostureError(f"--hold must be a positive number of seconds, got {args.hold}")
+    rows = validate_folder(args.results_dir, hold_s=args.hold, scenario=args.scenario, variant=args.variant,
+                           only=args.only, series=args.series)
+    print(format_table(rows))
+    if args.scenario is None:
+        print("no --scenario: validated on the floor with a pad under each non-floor support "
+              "(workstation collisions not checked)")
+    print(f"verdicts added to {args.results_dir / 'summary.json'} and the posture files")
+    return 0
