@@ -75,6 +75,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--peer-n", type=int, default=None, help="cases for the slow peers (default: --n)")
+    ap.add_argument("--ours-only", action="store_true",
+                    help="only our IPOPT configurations (a quick check of the absolute times; no ratios)")
     args = ap.parse_args()
     print("machine:", machine())
     model = HumanModel.from_percentile("male", 50)
@@ -94,6 +96,9 @@ def main() -> None:
             "nlopt_slsqp_fd": (peer_predictor(model, todo, SolverOptions(starts=1, lm_ik=False), "fd"),
                                SolverOptions(starts=1, lm_ik=False)),
         }
+        if args.ours_only:
+            configs = {k: v for k, v in configs.items() if "ipopt" in k}
+            peers = {}
         for name, (pred, opts) in {**configs, **peers}.items():
             sub = peer_todo if name.startswith("nlopt") else todo
             t = time.perf_counter()
@@ -104,6 +109,11 @@ def main() -> None:
             rows[(kind, name)] = (med, ok / len(sub), build, lams)
             print(f"({kind}) {name:<22} median {1000 * med:8.1f} ms  success {ok}/{len(sub)}  "
                   f"first call (build) {build:6.2f} s  median lambda {np.nanmedian(lams):.4f}")
+    if args.ours_only:
+        for (kind, name), (med, rate, _, _) in rows.items():
+            figure("bench_solver", f"{kind}_{name}_median", 1000 * med, "ms",
+                   "<= 100" if (kind, name) == ("b", "ours_ipopt_cartesian") else "", "")
+        return
     for kind in ("a", "b"):
         ours = rows[(kind, "ours_ipopt_cartesian")]
         for name, (med, rate, _, _) in ((n, rows[(kind, n)]) for n in
