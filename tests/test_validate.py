@@ -166,3 +166,31 @@ def test_bad_input_raises(predictor: PosturePredictor, male: HumanModel) -> None
         validate(dataclasses.replace(r, segment_frames={}), male)
     with pytest.raises(ValidationError, match="joint_angles"):
         validate(dataclasses.replace(r, joint_angles={}), male)
+
+
+def test_validate_command_adds_verdicts(predictor: PosturePredictor, male: HumanModel, tmp_path) -> None:
+    from dhm_posture.cli import main
+    from dhm_posture.environment.alternatives import Alternative, PostureSet, write_results
+
+    stand = predictor.predict(None)
+    lift = predictor.predict(LIFT, supports=[SupportContact("l_palm", TABLE)])
+    unsupported = dataclasses.replace(lift, contacts=[c for c in lift.contacts if c.site != "l_palm"])
+    ps = PostureSet(status="feasible", alternatives=[Alternative("p0", [], stand, rank=0),
+                                                     Alternative("p1", ["l_palm@table#0"], lift, rank=1),
+                                                     Alternative("p2", [], unsupported, rank=2)])
+    folder = write_results(ps, tmp_path / "res")
+    assert main(["validate", str(folder), "--hold", "1.0", "--series"]) == 0
+    rows = {r["id"]: r for r in json.loads((folder / "summary.json").read_text())}
+    assert rows["p0"]["validation"] == "holds" and rows["p1"]["validation"] == "holds"
+    assert rows["p2"]["validation"] == "fails" and rows["p2"]["validation_reason"]
+    post = json.loads((folder / "posture_p1.json").read_text())
+    assert post["validation"]["verdict"] == "holds" and "t" not in post["validation"]
+    assert post["validation"]["environment"] == "floor and support pads"
+    assert post["joint_angles"] == lift.joint_angles  # the posture itself is kept
+    series = json.loads((folder / "validation_p1.json").read_text())
+    assert len(series["t"]) == 100 and len(series["contact_forces"]["l_palm"]) == 100
+    # a second run replaces the first one's figures; an unknown id is an input error
+    assert main(["validate", str(folder), "--hold", "0.2", "--only", "p0"]) == 0
+    assert json.loads((folder / "posture_p0.json").read_text())["validation"]["hold_s"] == pytest.approx(0.2)
+    assert main(["validate", str(folder), "--only", "p9"]) == 2
+    assert main(["validate", str(tmp_path)]) == 2  # no summary.json
