@@ -7,14 +7,17 @@ Each control step solves two quadratic programs, as in the paper:
    world frame). The joint torques are eliminated through the dynamics
    ``M qdd + h = S^T tau + J_c^T f + J_e^T w_ext``: ``tau = (M qdd + h - J_c^T f - J_e^T w_ext)[a]``
    (``a`` the hinge rows), so the equation holds exactly on the hinge rows and the six
-   floating-base rows are equality constraints. Further constraints: zero contact-point
-   accelerations ``J_c qdd + Jdot_c qd = -kd v_c - kp (p_c - p_c0)`` (the right-hand side is a
-   Baumgarte stabilisation of the drift), linearised friction cones (4-sided pyramid of slope
-   ``0.95 mu``, one tangent along the support's reference tangential force; minimum normal force ``d_c``), and the actuator limits
-   ``-tau_neg <= tau <= tau_pos``. Objective: planned task accelerations (COM, thorax, head,
-   end-effectors; zero for a hold), joint accelerations toward zero, torques toward the reference
-   static torques (the *gravity compensation* term of sec. 3.3 item 7) and support forces toward
-   the reference ones (sec. 3.3 item 6 with the static solver's forces as the desired ones).
+   floating-base rows are equality constraints. Further constraints: zero contact accelerations
+   ``A_c qdd = -Jdot_c qd - kd v_c - kp e_c`` (a Baumgarte stabilisation of the drift ``e_c``; per
+   contact body: one point 3 rows, two points 3 + 2, three or more the body's 6-D acceleration),
+   linearised friction cones (4-sided pyramid of slope ``0.95 mu`` per point, its first tangent
+   along the support's reference tangential force; minimum normal force ``d_c``), and the
+   actuator limits ``-tau_neg <= tau <= tau_pos``. Objective: task accelerations (COM, thorax,
+   head, end-effectors) toward zero (a hold; planned accelerations of a minimum-jerk trajectory
+   are not an input of this version), joint accelerations toward
+   zero, torques toward the reference static torques (the *gravity compensation* objective of
+   sec. 3.3 item 7) and support forces toward the reference ones (item 6, with the static
+   solver's forces as the desired ones instead of zero).
    ``w_ext`` is the known task wrench on the body (minus the force the hand exerts on the
    environment), the anticipatory feedforward force of B.12.
 2. **Feedback force QP** (B.16-B.18). Unknowns ``z = [F_com, G_thorax, G_head, W_ee, df]``:
@@ -31,16 +34,22 @@ Each control step solves two quadratic programs, as in the paper:
 Sign convention: ``f`` is the force *on the body* (the paper's ``f_c`` is its opposite, hence
 its ``-J_c^t f_c``).
 
-Weights (:class:`ControllerWeights`) are those of sec. 4 and multiply squared residuals in SI
-units (accelerations [m/s^2, rad/s^2] in the feedforward QP, forces [N] and moments [N m] in
-the feedback QP). If the feedforward QP is infeasible (a posture that cannot be held: contacts
-would have to pull or slide), it is solved again with the contact accelerations as a heavily
+Weights (:class:`ControllerWeights`) are those of sec. 4. They multiply squared residuals in SI
+units (accelerations [m/s^2, rad/s^2] in the feedforward QP, forces [N] and moments [N m] in the
+feedback QP), except two feedforward terms that are normalised so that they do not outweigh the
+accelerations: torque residuals are divided by the DOF's capacity and support-force residuals by
+the body weight (with raw N m the 1e2 gravity weight lets the manikin sag to keep its reference
+torques). ``posture`` weights the joint accelerations. Feedback gains come from each task's
+task-space inertia (:class:`ControllerGains`).
+
+If the feedforward QP is infeasible (a posture that cannot be held: contacts would have to pull
+or slide), it is solved again with the contact accelerations as a heavily
 weighted objective instead of a constraint, and the step is flagged ``relaxed``.
 
-QP solver: each QP is first tried with one active-set step from the previous step's active set
-(a KKT solve; exact when its solution is primal and dual feasible, which is the rule in a hold),
-else solved by a CasADi ``conic`` plugin: DAQP by default, the fastest of the installed plugins
-on these problems (``benchmarks/bench_controller.py`` times them).
+QP solver: each QP is first tried with up to six range-space active-set steps from the previous
+step's active set (KKT solves; a solution is accepted only when primal and dual feasible, so it
+is the exact optimum; this settles nearly every step of a hold), else solved by a CasADi
+``conic`` plugin: DAQP by default, the fastest of the installed plugins on these problems (``benchmarks/bench_controller.py`` times them).
 """
 
 from __future__ import annotations

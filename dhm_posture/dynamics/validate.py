@@ -10,12 +10,15 @@ Set-up:
   environment (the floor always). Without an environment, every support that is not on the
   floor gets a *pad* (a box of :data:`PAD_SIZE_M`, its top face on the contact, tangent to the
   support surface, with the contact's ``mu``), so that a supported posture can still be checked;
+* MuJoCo's foot is a capsule, which rolls on its line contact; a box (heel site to toe site, as
+  wide as the capsule, :data:`SOLE_BOX_THICKNESS_M` thick, massless) is added under each foot;
+* friction: Coulomb's elliptic cone, ``impratio`` 10 and 5 no-slip iterations (MuJoCo's soft
+  friction otherwise creeps by tens of mm under a sustained tangential load);
 * the initial state is the predicted posture at rest: joint angles and the pelvis pose of
   ``result.segment_frames``;
 * the contact set: the root sole (standing: the root foot carries the rest of
-  ``ground_reaction_force``) and every support of ``result.contacts``. A sole is two points, the
-  bottoms of the end spheres of the foot capsule (where MuJoCo's capsule touches a plane); any
-  other site is one point;
+  ``ground_reaction_force``) and every support of ``result.contacts``. A sole is the four bottom
+  corners of its sole box; any other site is one point;
 * the palm sites lie inside our hand capsule (it stands for the hand and fingers); for a palm or
   grip support the hand capsule's radius in the MuJoCo model is reduced to the site's distance
   from the capsule axis, so that MuJoCo's contact is made at the site;
