@@ -29,6 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", default=None, help="variant of the scenario")
     p.add_argument("-o", "--out", type=Path, default=Path("viewer_output"),
                    help="folder the export buttons write to (default viewer_output)")
+    p.add_argument("--environment-map", action="store_true",
+                   help="image-based lighting (nicer with a GPU; slow in software WebGL)")
 
 
 def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) -> int:
@@ -46,7 +48,8 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
     else:
         raise ViewerError(f"{src} is neither a scenario file nor a results folder")
     built = load_scenario(scenario_file).build(args.variant) if scenario_file is not None else None
-    viewer = PostureViewer(alternatives, scenario=built, output_dir=args.out)
+    viewer = PostureViewer(alternatives, scenario=built, output_dir=args.out,
+                           environment_map=bool(getattr(args, "environment_map", False)))
     viewer.start(args.port, host=args.host)
     print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
     try:

@@ -90,6 +90,7 @@ class PostureViewer:
         model: the manikin (default: the scenario's, else rebuilt from the first result).
         output_dir: folder that the export buttons write to.
         solve: replaces the solver (``solve(built, progress) -> PostureSet``), e.g. in tests.
+        environment_map: image-based lighting (nicer on a GPU; slow in software WebGL).
 
     Raises:
         ViewerError: neither alternatives nor a scenario.
@@ -97,11 +98,12 @@ class PostureViewer:
 
     def __init__(self, alternatives: Sequence[Alternative] = (), *, scenario: BuiltScenario | None = None,
                  model: HumanModel | None = None, output_dir: str | Path = "viewer_output",
-                 solve: SolveFunction | None = None) -> None:
+                 solve: SolveFunction | None = None, environment_map: bool = False) -> None:
         if not alternatives and scenario is None:
             raise ViewerError("nothing to show: give alternatives (a results folder) or a scenario")
         self.scenario = scenario
         self.output_dir = Path(output_dir)
+        self.environment_map = bool(environment_map)
         self._alternatives: list[Alternative] = list(alternatives)
         self._model = model or (scenario.model if scenario is not None else None)
         self._solve = solve
@@ -203,6 +205,16 @@ class PostureViewer:
         self._server = server
         self._stop = False
         server.scene.set_up_direction("+z")
+        # no shadow maps: they cost the most in software WebGL (headless browsers, remote desktops)
+        server.scene.configure_default_lights(cast_shadow=False)
+        if not self.environment_map:
+            # the image-based lighting costs seconds of shader work in software WebGL
+            server.scene.configure_environment_map(None)
+            server.scene.add_light_hemisphere("/light/hemisphere", intensity=1.5)
+        # a view from the manikin's right side, a little behind it (it faces +x)
+        server.initial_camera.position = (-0.4, -2.6, 1.7)
+        server.initial_camera.look_at = (0.45, 0.0, 0.75)
+        server.initial_camera.up = (0.0, 0.0, 1.0)
         self._build_gui()
         self._build_static_scene()
         if self._alternatives:
@@ -525,7 +537,8 @@ class PostureViewer:
             m = o.mesh
             self._add(f"/env/{o.name}", sc.add_mesh_simple(
                 f"/env/{o.name}", np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.uint32),
-                color=(170, 180, 200), opacity=0.8, flat_shading=True, side="double"))
+                color=(170, 180, 200), opacity=0.8, flat_shading=True, side="double", cast_shadow=False,
+                receive_shadow=False))
         if self._features is None:
             self._features = extract_features(env)
         for f in (*self._features.planes, *self._features.cylinders):
@@ -547,7 +560,8 @@ class PostureViewer:
             mesh = capsule_mesh_local(c.p0_local, c.p1_local, c.radius)
             name = f"/manikin/capsule/{c.segment}"
             self._add(name, sc.add_mesh_simple(name, np.asarray(mesh.vertices, np.float32),
-                                               np.asarray(mesh.faces, np.uint32), color=_BODY, opacity=0.75))
+                                               np.asarray(mesh.faces, np.uint32), color=_BODY, opacity=0.6,
+                                               cast_shadow=False, receive_shadow=False))
 
     def _show_posture(self, alt: Alternative) -> None:
         sc = self._server.scene
@@ -580,14 +594,15 @@ class PostureViewer:
             lv = levels.get(j)
             col = _hex_rgb(level_color(lv)) if lv else _GREY
             name = f"/manikin/joint/{j}"
-            self._add(name, sc.add_icosphere(name, radius=0.025, color=col, subdivisions=2, position=p))
+            self._add(name, sc.add_icosphere(name, radius=0.025, color=col, subdivisions=2, position=p,
+                                             cast_shadow=False, receive_shadow=False))
         # task
         self._remove_prefix("/task/")
         t = r.task or {}
         if t.get("target_position"):
             p = np.asarray(t["target_position"], float)
             self._add("/task/target", sc.add_icosphere("/task/target", radius=0.02, color=(200, 0, 200),
-                                                       position=p))
+                                                       position=p, cast_shadow=False))
             f = np.asarray(t.get("force") or [0, 0, 0], float)
             am = arrow_mesh(p, ARROW_M_PER_N * f)
             if am is not None:
@@ -614,7 +629,8 @@ class PostureViewer:
         z0 = float(r.zmp[2]) if len(r.zmp) == 3 else 0.0
         if r.zmp:
             zmp = np.array([r.zmp[0], r.zmp[1], z0], float)
-            self._add("/ground/zmp", sc.add_icosphere("/ground/zmp", radius=0.015, color=(255, 0, 0), position=zmp))
+            self._add("/ground/zmp", sc.add_icosphere("/ground/zmp", radius=0.015, color=(255, 0, 0), position=zmp,
+                                                      cast_shadow=False))
             g = np.asarray(r.ground_reaction_force or [0, 0, 0], float)
             am = arrow_mesh(zmp, ARROW_M_PER_N * g)
             if am is not None:
@@ -721,7 +737,8 @@ class PostureViewer:
 
 
 def _mesh(sc: Any, name: str, m: trimesh.Trimesh, color: tuple[int, int, int]) -> Any:
-    return sc.add_mesh_simple(name, np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.uint32), color=color)
+    return sc.add_mesh_simple(name, np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.uint32), color=color,
+                              cast_shadow=False, receive_shadow=False)
 
 
 def _reba(rb: dict[str, Any] | None) -> str:
@@ -745,6 +762,8 @@ def _layer_of(name: str) -> str | None:
 def _check_port_free(host: str, port: int) -> None:
     """Raise :class:`ViewerError` when ``host:port`` cannot be bound."""
     s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    # as the server binds: a port in TIME_WAIT (a viewer just stopped) is free, a listening one is not
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         s.bind((host, port))
     except OSError as exc:
