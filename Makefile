@@ -19,7 +19,15 @@ demo: $(STAMP)
 	$(VENV)/bin/dhm-posture solve environments/a_reach_over_box.yaml -o demo_output/a_reach_over_box
 	$(VENV)/bin/dhm-posture report demo_output/a_reach_over_box -o demo_output/a_reach_over_box/report.html
 
-test: $(STAMP)
+# the viewer's browser test drives Debian's chromium (tests/test_viewer_browser.py); installed when missing
+# (needs root, as in CI; without it the browser test is skipped with the reason)
+CHROMIUM := /usr/bin/chromium
+
+$(CHROMIUM):
+	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium) \
+		|| echo "warning: could not install chromium; the viewer's browser test will be skipped"
+
+test: $(STAMP) $(CHROMIUM)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
