@@ -166,6 +166,8 @@ def test_bad_input_raises(predictor: PosturePredictor, male: HumanModel) -> None
         validate(dataclasses.replace(r, segment_frames={}), male)
     with pytest.raises(ValidationError, match="joint_angles"):
         validate(dataclasses.replace(r, joint_angles={}), male)
+    with pytest.raises(ValidationError, match="seated"):
+        validate(dataclasses.replace(r, root="pelvis"), male)
 
 
 def test_validate_command_adds_verdicts(predictor: PosturePredictor, male: HumanModel, tmp_path) -> None:

@@ -15,7 +15,8 @@ The workstation comes from ``--scenario FILE`` (the scenario the folder was solv
 from each posture's ``manikin`` record and there are no workstation objects: only the floor, and
 a small pad under each support that is not on the floor (see
 :data:`~dhm_posture.dynamics.validate.PAD_SIZE_M`), so collisions with the workstation are not
-checked. A posture that fails is a normal result (exit status 0); bad input exits with 2.
+checked. A posture that fails is a normal result (exit status 0); one that cannot be validated
+(a seated stance, for now) is marked ``"not validated"`` with the reason; bad input exits with 2.
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def validate_folder(results_dir: Path, *, hold_s: float = 3.0, scenario: Path | 
         DhmPostureError: a missing or malformed folder, or an unknown id.
     """
     from dhm_posture.assess._loads import model_for
-    from dhm_posture.dynamics.validate import validate
+    from dhm_posture.dynamics.validate import ValidationError, validate
     from dhm_posture.solve.result import PostureResult
 
     folder = Path(results_dir)
@@ -119,7 +120,16 @@ def validate_folder(results_dir: Path, *, hold_s: float = 3.0, scenario: Path | 
         data = json.loads(path.read_text())
         data.pop("validation", None)  # a previous run's
         result = PostureResult.from_dict(data)
-        v = validate(result, model_for(result, model), environment, hold_s=hold_s)
+        try:
+            v = validate(result, model_for(result, model), environment, hold_s=hold_s)
+        except ValidationError as e:  # e.g. a seated posture: recorded, the others go on
+            data["validation"] = {"verdict": "not validated", "reason": str(e)}
+            _put(path, data)
+            row["validation"], row["validation_reason"] = "not validated", str(e)
+            out.append({"id": pid, "supports": list(row.get("supports") or []), "verdict": "not validated",
+                        "reason": str(e), "com_drift_m": None, "peak_capacity_ratio": None,
+                        "controller_step_s": None})
+            continue
         summary = v.summary()
         summary["hold_requested_s"] = hold_s
         summary["environment"] = "scenario" if environment is not None else "floor and support pads"

@@ -215,14 +215,14 @@ def _frame(result: PostureResult, segment: str) -> np.ndarray:
 def _supports(result: PostureResult, model: HumanModel) -> list[dict[str, Any]]:
     """``{site, normal, mu, force, position, surface}`` of every support (root sole included)."""
     out = []
-    floor_mu = next((c.mu for c in result.contacts if c.surface == "floor"), DEFAULT_FLOOR_MU)
+    floor_mu = next((c.mu for c in result.contacts if _on_floor(c.surface)), DEFAULT_FLOOR_MU)
     for c in result.contacts:
         out.append({"site": c.site, "normal": np.asarray(c.normal, float), "mu": float(c.mu),
                     "force": np.asarray(c.force, float), "position": np.asarray(c.position, float),
                     "surface": c.surface})
     if result.root in ("r_foot", "l_foot"):
         site = result.root[0] + "_sole"
-        floor_sum = sum((np.asarray(c.force, float) for c in result.contacts if c.surface == "floor"),
+        floor_sum = sum((np.asarray(c.force, float) for c in result.contacts if _on_floor(c.surface)),
                         np.zeros(3))
         grf = np.asarray(result.ground_reaction_force, float) if result.ground_reaction_force else None
         if grf is None or grf.shape != (3,):
@@ -231,6 +231,11 @@ def _supports(result: PostureResult, model: HumanModel) -> list[dict[str, Any]]:
         out.insert(0, {"site": site, "normal": np.array([0.0, 0.0, 1.0]), "mu": float(floor_mu),
                        "force": grf - floor_sum, "position": pos, "surface": "floor"})
     return out
+
+
+def _on_floor(surface: str) -> bool:
+    """Surfaces of the floor (``floor``, and ``floor_r``/``floor_l`` of a seated stance)."""
+    return surface == "floor" or surface.startswith("floor_")
 
 
 def _q(result: PostureResult, model: HumanModel) -> np.ndarray:
@@ -248,7 +253,7 @@ def _pads(supports: list[dict[str, Any]]) -> Environment | None:
 
     objs = []
     for k, s in enumerate(supports):
-        if s["surface"] == "floor":
+        if _on_floor(s["surface"]):
             continue
         n = s["normal"] / np.linalg.norm(s["normal"])
         a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
@@ -314,7 +319,7 @@ def _build_model(model: HumanModel, env: Environment | None, supports: list[dict
     sites = {s.name: s for s in model.skeleton.sites}
     segs = {s.name: s for s in model.skeleton.segments}
     for s in supports:
-        if s["surface"] == "floor" or s["site"].endswith("_sole"):
+        if _on_floor(s["surface"]) or s["site"].endswith("_sole"):
             continue
         st = sites[s["site"]]
         seg = segs[st.segment]
@@ -366,8 +371,8 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
         A :class:`ValidationResult`.
 
     Raises:
-        ValidationError: a result without segment frames or joint angles of this model, or bad
-            times.
+        ValidationError: a result without segment frames or joint angles of this model, a
+            seated posture (not supported yet), or bad times.
     """
     import mujoco
 
@@ -378,11 +383,14 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
     if nsub < 1 or abs(nsub * physics_dt - control_dt) > 1e-9:
         raise ValidationError(f"physics_dt={physics_dt} must divide control_dt={control_dt}")
     tol = tolerances or ValidationTolerances()
+    if result.root not in ("r_foot", "l_foot"):
+        raise ValidationError(f"result.root={result.root!r}: only standing postures (root r_foot or l_foot) "
+                              "can be validated; the seat support of a seated stance is not modelled yet")
     q = _q(result, model)
     Tp = _frame(result, "pelvis")
     supports = _supports(result, model)
     env = environment if environment is not None else _pads(supports)
-    fmu = floor_mu if floor_mu is not None else next((s["mu"] for s in supports if s["surface"] == "floor"),
+    fmu = floor_mu if floor_mu is not None else next((s["mu"] for s in supports if _on_floor(s["surface"])),
                                                      DEFAULT_FLOOR_MU)
     mjm, idx = _build_model(model, env, supports, physics_dt=physics_dt, floor_mu=float(fmu))
     # Coulomb's (elliptic) cone and a high impedance ratio: MuJoCo's soft friction creeps under a
@@ -433,6 +441,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
     sites = {st.name: st for st in model.skeleton.sites}
     sup_body = {s: idx.body(sites[s].segment) for s in sup_names}
     body_sup = {b: s for s, b in sup_body.items()}
+
     sup_site = {s: idx.site(s) for s in sup_names}
     p0 = {s: d.site_xpos[sup_site[s]].copy() for s in sup_names}
     pelvis = idx.body("pelvis")
