@@ -81,7 +81,8 @@ class PostureResult:
     For an infeasible result the posture fields hold the best iterate reached (for inspection).
     ``task`` records the task solved: ``end_effector``, ``target_position``, ``target_z_axis``,
     ``target_x_axis`` (or None), ``force`` and ``moment`` exerted by the body on the environment
-    [N, N m] (empty when there was no task).
+    [N, N m] (empty when there was no task). ``validation`` holds the figures of a time-domain
+    validation when one was run (``dhm-posture validate``; see :mod:`dhm_posture.dynamics.validate`).
     """
 
     status: Status
@@ -112,6 +113,7 @@ class PostureResult:
     force_model: str = ""
     manikin: dict[str, Any] = field(default_factory=dict)
     task: dict[str, Any] = field(default_factory=dict)
+    validation: dict[str, Any] = field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
