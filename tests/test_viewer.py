@@ -274,6 +274,14 @@ def test_what_if_real_resolve(solved, tmp_path):
     v = PostureViewer(load_results(folder), scenario=built, output_dir=tmp_path).start(free_port())
     try:
         v.request_what_if(dataclasses.replace(v.what_if, force_N=30.0, force_direction=(1.0, 0.0, 0.0)))
+        # the solver thread leaves this (the server's) thread room to run: short gaps between sleeps
+        gaps, last, end = [], time.perf_counter(), time.monotonic() + 60
+        while v.solving and time.monotonic() < end:
+            time.sleep(0.01)
+            now = time.perf_counter()
+            gaps.append(now - last)
+            last = now
+        assert gaps and max(gaps) < 1.0
         assert v.wait_idle(60)
         assert v.solve_count == 1 and "solved" in v.status
         assert v.last_solve_time_s < 15.0
@@ -316,3 +324,26 @@ def test_bad_inputs(tmp_path):
         WhatIf(sex="x")
     with pytest.raises(ViewerError, match="mu"):
         WhatIf(mu=-0.1)
+
+
+def test_scenario_is_solved_in_background_at_start(solved, tmp_path):
+    built, postures, _ = solved
+    release = threading.Event()
+
+    def fake_solve(b, progress):
+        release.wait(10)
+        return postures
+
+    v = PostureViewer(scenario=built, solve=fake_solve, output_dir=tmp_path).start(free_port())
+    try:
+        assert v.solving and "solving" in v.status
+        assert list(v._gui["dropdown"].options) == ["(solving…)"]
+        assert not [n for n in v.node_names() if n.startswith("/manikin/")]
+        release.set()
+        assert v.wait_idle(10)
+        assert [a.id for a in v.alternatives] == [a.id for a in postures.alternatives]
+        assert v.selected == postures.feasible[0].id
+        assert len([n for n in v.node_names() if n.startswith("/manikin/capsule/")]) == 18
+    finally:
+        release.set()
+        v.stop()
