@@ -347,3 +347,57 @@ def test_scenario_is_solved_in_background_at_start(solved, tmp_path):
     finally:
         release.set()
         v.stop()
+
+
+def test_validation_series_playback(solved, tmp_path):
+    """A series holding the posture's own angles poses the capsules on the stored segment frames
+    (forward kinematics vs the solver's frames); bending the right elbow moves the forearm, not the
+    upper arm. The folder's 'validation' figures are shown in the table."""
+    import shutil
+
+    from dhm_posture.viewer import load_validation
+
+    built, postures, folder = solved
+    f2 = tmp_path / "validated"
+    shutil.copytree(folder, f2)
+    alt = postures.feasible[0]
+    names = list(built.model.dof_names)
+    q0 = np.array([alt.result.joint_angles[n] for n in names])
+    q1 = q0.copy()
+    q1[names.index("r_elbow_flexion")] += 0.5
+    (f2 / f"validation_{alt.id}.json").write_text(json.dumps(
+        {"t": [0.0, 0.1, 0.2], "dof_names": names, "joint_angles": [q0.tolist(), q0.tolist(), q1.tolist()],
+         "contact_forces": {}}))
+    data = json.loads((f2 / f"posture_{alt.id}.json").read_text())
+    data["validation"] = {"verdict": "holds", "reason": ""}
+    (f2 / f"posture_{alt.id}.json").write_text(json.dumps(data))
+    alts = load_results(f2)   # the extra 'validation' key does not break loading
+    validation, series = load_validation(f2)
+    assert set(series) == {alt.id} and validation[alt.id]["verdict"] == "holds"
+    assert series[alt.id].index_at(0.15) == 1 and series[alt.id].index_at(9.0) == 2
+    v = PostureViewer(alts, scenario=built, validation=validation, series=series, output_dir=tmp_path).start(free_port())
+    try:
+        assert v.selected == alt.id and v._gui["playback"].visible
+        assert "| validation | holds |" in v._gui["table"].content
+        assert v._gui["p_time"].max == pytest.approx(0.2)
+        frames = v.show_time(0.05)
+        for seg, T in alt.result.segment_frames.items():
+            np.testing.assert_allclose(frames[seg], np.asarray(T), atol=1e-6)
+        v._gui["p_time"].value = 0.2   # as the slider in the browser
+        poses = v.node_poses()
+        T_ua = np.asarray(alt.result.segment_frames["r_upper_arm"])
+        T_fa = np.asarray(alt.result.segment_frames["r_hand"])
+        np.testing.assert_allclose(poses["/manikin/capsule/r_upper_arm"][0], T_ua[:3, 3], atol=1e-6)
+        assert np.linalg.norm(np.subtract(poses["/manikin/capsule/r_hand"][0], T_fa[:3, 3])) > 0.05
+        v._gui["p_time"].value = 0.0
+        v._gui["p_play"].value = True   # plays in real time
+        time.sleep(0.15)
+        assert 0.0 < v._gui["p_time"].value <= 0.2
+        v._gui["p_play"].value = False
+        other = next(a for a in alts if a.id != alt.id)
+        v.select(other.id)
+        assert not v._gui["playback"].visible
+        with pytest.raises(ViewerError, match="--series"):
+            v.show_time(0.0)
+    finally:
+        v.stop()

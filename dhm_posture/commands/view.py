@@ -2,7 +2,8 @@
 
 ``SCENARIO_OR_RESULTS_DIR`` is a scenario file (``.yaml``; it is solved in the background and the
 progress is shown in the panel) or a results folder written by ``dhm-posture solve`` (loaded; give
-``--scenario`` to see the workstation meshes and to use the what-if controls). The server runs
+``--scenario`` to see the workstation meshes and to use the what-if controls; the verdicts and
+time series of ``dhm-posture validate --series`` are shown and played back). The server runs
 until Ctrl-C. A busy port is an error (exit status 2).
 """
 
@@ -34,13 +35,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) -> int:
-    from dhm_posture.viewer import PostureViewer, ViewerError, load_results
+    from dhm_posture.viewer import PostureViewer, ViewerError, load_results, load_validation
 
     src: Path = args.source
     scenario_file = args.scenario
-    alternatives = []
+    alternatives: list = []
+    validation: dict = {}
+    series: dict = {}
     if src.is_dir():
         alternatives = load_results(src)
+        validation, series = load_validation(src)
     elif src.is_file():
         if scenario_file is not None:
             raise ViewerError(f"--scenario is only for a results folder; {src} is already a scenario file")
@@ -49,7 +53,8 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
         raise ViewerError(f"{src} is neither a scenario file nor a results folder")
     built = load_scenario(scenario_file).build(args.variant) if scenario_file is not None else None
     viewer = PostureViewer(alternatives, scenario=built, output_dir=args.out,
-                           environment_map=bool(getattr(args, "environment_map", False)))
+                           environment_map=bool(getattr(args, "environment_map", False)),
+                           validation=validation, series=series)
     viewer.start(args.port, host=args.host)
     print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
     try:

@@ -11,8 +11,16 @@ or from the command line: ``dhm-posture view SCENARIO_OR_RESULTS_DIR [--port 808
 
 from __future__ import annotations
 
-from dhm_posture.viewer._data import ViewerError, WhatIf, alternative_label, apply_what_if, load_results
+from dhm_posture.viewer._data import (
+    ValidationSeries,
+    ViewerError,
+    WhatIf,
+    alternative_label,
+    apply_what_if,
+    load_results,
+    load_validation,
+)
 from dhm_posture.viewer.app import ARROW_M_PER_N, LAYERS, PostureViewer, SolveFunction
 
-__all__ = ["ARROW_M_PER_N", "LAYERS", "PostureViewer", "SolveFunction", "ViewerError", "WhatIf",
-           "alternative_label", "apply_what_if", "load_results"]
+__all__ = ["ARROW_M_PER_N", "LAYERS", "PostureViewer", "SolveFunction", "ValidationSeries", "ViewerError", "WhatIf",
+           "alternative_label", "apply_what_if", "load_results", "load_validation"]

@@ -6,6 +6,7 @@ import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +18,8 @@ from dhm_posture.scenario import BuiltScenario
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.solve.task import Target, Task
 
-__all__ = ["ViewerError", "WhatIf", "alternative_label", "apply_what_if", "load_results"]
+__all__ = ["ValidationSeries", "ViewerError", "WhatIf", "alternative_label", "apply_what_if", "load_results",
+           "load_validation"]
 
 
 class ViewerError(DhmPostureError, ValueError):
@@ -50,8 +52,10 @@ def load_results(folder: str | Path) -> list[Alternative]:
         if not path.is_file():
             raise ViewerError(f"{summary}: row {i} names {file}, which is not in {out_dir}")
         try:
-            result = PostureResult.from_json(path.read_text())
-        except (json.JSONDecodeError, TypeError) as exc:
+            data = json.loads(path.read_text())
+            data.pop("validation", None)   # added by 'dhm-posture validate'; see load_validation
+            result = PostureResult.from_dict(data)
+        except (json.JSONDecodeError, TypeError, AttributeError) as exc:
             raise ViewerError(f"{path}: not a posture result ({exc})") from None
         depth = row.get("collision_depth_m")
         alts.append(Alternative(pid, list(row.get("supports", [])), result, rank=int(row.get("rank", -1)),
@@ -59,6 +63,60 @@ def load_results(folder: str | Path) -> list[Alternative]:
     if not alts:
         raise ViewerError(f"{summary}: holds no postures")
     return alts
+
+
+@dataclass(frozen=True)
+class ValidationSeries:
+    """The time series of a dynamic validation (``validation_<id>.json`` of ``dhm-posture validate --series``).
+
+    Attributes:
+        t: times [s], one per control step.
+        dof_names: order of the columns of ``joint_angles``.
+        joint_angles: (steps, n) joint angles [rad].
+        contact_forces: per support name, (steps, 3) forces measured in the simulation [N].
+    """
+
+    t: np.ndarray
+    dof_names: list[str]
+    joint_angles: np.ndarray
+    contact_forces: dict[str, np.ndarray]
+
+    def index_at(self, time_s: float) -> int:
+        """The step at or just before ``time_s`` (clamped to the series)."""
+        return int(np.clip(np.searchsorted(self.t, float(time_s), side="right") - 1, 0, len(self.t) - 1))
+
+
+def load_validation(folder: str | Path) -> tuple[dict[str, dict[str, Any]], dict[str, ValidationSeries]]:
+    """The validation figures (key ``validation`` of each posture file) and time series
+    (``validation_<id>.json``) of a results folder, by posture id; empty where absent.
+
+    Raises:
+        ViewerError: a time-series file that is malformed.
+    """
+    out_dir = Path(folder)
+    figures: dict[str, dict[str, Any]] = {}
+    series: dict[str, ValidationSeries] = {}
+    for path in sorted(out_dir.glob("posture_*.json")):
+        try:
+            v = json.loads(path.read_text()).get("validation")
+        except (json.JSONDecodeError, AttributeError):
+            continue
+        if isinstance(v, dict):
+            figures[path.stem[len("posture_"):]] = v
+    for path in sorted(out_dir.glob("validation_*.json")):
+        try:
+            d = json.loads(path.read_text())
+            t = np.asarray(d["t"], float)
+            q = np.asarray(d["joint_angles"], float)
+            names = [str(n) for n in d["dof_names"]]
+            forces = {k: np.asarray(v, float) for k, v in (d.get("contact_forces") or {}).items()}
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise ViewerError(f"{path}: not a validation time series ({exc})") from None
+        if t.ndim != 1 or len(t) == 0 or q.shape != (len(t), len(names)):
+            raise ViewerError(f"{path}: t ({t.shape}) and joint_angles ({q.shape}) do not match dof_names "
+                              f"({len(names)})")
+        series[path.stem[len("validation_"):]] = ValidationSeries(t, names, q, forces)
+    return figures, series
 
 
 def alternative_label(a: Alternative) -> str:

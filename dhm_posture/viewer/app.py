@@ -3,7 +3,9 @@
 One :class:`PostureViewer` owns one viser server (no global state). The scene and the GUI are the
 server's, so every browser tab connected to it sees the same selection and controls. Solving
 (the initial solve of a scenario file and every what-if re-solve) runs in a background thread;
-the last result stays on screen until the new one arrives.
+the last result stays on screen until the new one arrives. A dynamic-validation time series
+(``dhm-posture validate --series``) of the selected alternative is played back with a time
+slider and a *Play* box.
 
 Scene tree (node names, all world frame [m]):
 
@@ -44,7 +46,7 @@ from dhm_posture.errors import DhmPostureError
 from dhm_posture.model.human import HumanModel
 from dhm_posture.scenario import BuiltScenario
 from dhm_posture.solve.result import PostureResult
-from dhm_posture.viewer._data import ViewerError, WhatIf, alternative_label, apply_what_if
+from dhm_posture.viewer._data import ValidationSeries, ViewerError, WhatIf, alternative_label, apply_what_if
 from dhm_posture.viewer._geometry import arrow_mesh, capsule_mesh_local, closed_polyline, rotation_to_wxyz
 
 __all__ = ["ARROW_M_PER_N", "PostureViewer", "SolveFunction"]
@@ -91,6 +93,8 @@ class PostureViewer:
         output_dir: folder that the export buttons write to.
         solve: replaces the solver (``solve(built, progress) -> PostureSet``), e.g. in tests.
         environment_map: image-based lighting (nicer on a GPU; slow in software WebGL).
+        validation: per alternative id, the figures of ``dhm-posture validate`` (shown in the table).
+        series: per alternative id, its validation time series (played back with the time slider).
 
     Raises:
         ViewerError: neither alternatives nor a scenario.
@@ -98,7 +102,9 @@ class PostureViewer:
 
     def __init__(self, alternatives: Sequence[Alternative] = (), *, scenario: BuiltScenario | None = None,
                  model: HumanModel | None = None, output_dir: str | Path = "viewer_output",
-                 solve: SolveFunction | None = None, environment_map: bool = False) -> None:
+                 solve: SolveFunction | None = None, environment_map: bool = False,
+                 validation: dict[str, dict[str, Any]] | None = None,
+                 series: dict[str, ValidationSeries] | None = None) -> None:
         if not alternatives and scenario is None:
             raise ViewerError("nothing to show: give alternatives (a results folder) or a scenario")
         self.scenario = scenario
@@ -128,6 +134,10 @@ class PostureViewer:
         self._status = ""
         self._gui: dict[str, Any] = {}
         self.last_solve_time_s = float("nan")
+        self._validation = dict(validation or {})
+        self._series = dict(series or {})
+        self._player: threading.Thread | None = None
+        self._time_s = float("nan")
 
     # ------------------------------------------------------------------ public state
     @property
@@ -234,9 +244,10 @@ class PostureViewer:
         if self._server is not None:
             self._server.stop()
             self._server = None
-        if self._worker is not None:
-            self._worker.join(timeout=0.5)
-            self._worker = None
+        for th in (self._worker, self._player):
+            if th is not None:
+                th.join(timeout=0.5)
+        self._worker = self._player = None
         self._nodes.clear()
         self._gui.clear()
 
@@ -271,6 +282,7 @@ class PostureViewer:
                 if dd is not None and dd.value != label:
                     dd.value = label
                 self._update_table(alt)
+                self._update_playback_gui()
 
     def set_colour_by(self, mode: str) -> None:
         """Colour the joint spheres by ``"effort"`` or ``"compressive"`` level."""
@@ -293,14 +305,90 @@ class PostureViewer:
                 if k.startswith(prefix):
                     h.visible = bool(visible)
 
-    def show_time_series(self, times_s: Sequence[float], results: Sequence[PostureResult]) -> None:
-        """Hook for playback of a dynamic validation time series (play/pause, time slider).
+    def series_ids(self) -> list[str]:
+        """Ids of the alternatives with a validation time series."""
+        return [k for k in self._series if any(a.id == k for a in self._alternatives)]
 
-        Not implemented yet: no validation results are written by the project so far. The intended
-        implementation poses the capsules of :meth:`_show_posture` from ``results[k]`` for the time
-        ``times_s[k]`` chosen by a slider (and a play button stepping it in a thread).
+    def show_time(self, time_s: float, alt_id: str | None = None) -> dict[str, np.ndarray]:
+        """Pose the manikin capsules at ``time_s`` of the validation time series of the selected
+        (or ``alt_id``) alternative; returns the segment poses (4x4, world).
+
+        The series holds joint angles only: the root segment of the static posture (the standing
+        foot, or the pelvis when seated) keeps its static pose, which is what the hold controller
+        aims at; the drift of the root in the simulation is not shown.
+
+        Raises:
+            ViewerError: the alternative has no time series.
         """
-        raise NotImplementedError("playback of validation time series is not implemented yet")
+        alt_id = alt_id or self._selected
+        ser = self._series.get(alt_id or "")
+        alt = next((a for a in self._alternatives if a.id == alt_id), None)
+        if ser is None or alt is None:
+            raise ViewerError(f"alternative {alt_id!r} has no validation time series; write one with "
+                              f"'dhm-posture validate RESULTS_DIR --series'")
+        model = self._model_for(alt.result)
+        k = ser.index_at(time_s)
+        q = dict(alt.result.joint_angles)
+        q.update(zip(ser.dof_names, map(float, ser.joint_angles[k]), strict=True))
+        root = alt.result.root or "pelvis"
+        T_root = np.asarray(alt.result.segment_frames[root], float)
+        frames = model.segment_poses(np.array([q[n] for n in model.dof_names]), root=root, T_root=T_root)
+        if self._server is not None:
+            with self._lock:
+                self._capsules_for(model)
+                for c in self._capsules:
+                    h = self._nodes[f"/manikin/capsule/{c.segment}"]
+                    T = np.asarray(frames[c.segment], float)
+                    h.position = T[:3, 3]
+                    h.wxyz = rotation_to_wxyz(T[:3, :3])
+        self._time_s = float(ser.t[k])
+        return {n: np.asarray(T, float) for n, T in frames.items()}
+
+    def _build_playback_gui(self) -> None:
+        gui, g = self._server.gui, self._gui
+        g["playback"] = folder = gui.add_folder("Playback (validation)", expand_by_default=True)
+        with folder:
+            g["p_time"] = sl = gui.add_slider("Time [s]", 0.0, 1.0, 0.01, 0.0)
+            g["p_play"] = play = gui.add_checkbox("Play", False)
+
+        @sl.on_update
+        def _(_: Any) -> None:
+            if self._selected in self._series:
+                self.show_time(float(sl.value))
+
+        @play.on_update
+        def _(_: Any) -> None:
+            if play.value and (self._player is None or not self._player.is_alive()):
+                self._player = threading.Thread(target=self._play, name="dhm-posture-viewer-playback", daemon=True)
+                self._player.start()
+
+        self._update_playback_gui()
+
+    def _update_playback_gui(self) -> None:
+        folder = self._gui.get("playback")
+        if folder is None:
+            return
+        ser = self._series.get(self._selected or "")
+        folder.visible = ser is not None
+        if ser is not None:
+            sl = self._gui["p_time"]
+            sl.max = float(ser.t[-1])
+            sl.step = float(max(np.median(np.diff(ser.t)) if len(ser.t) > 1 else 0.01, 1e-3))
+            sl.value = float(ser.t[0])
+
+    def _play(self) -> None:
+        """Advance the time slider in real time while *Play* is checked (wrapping at the end)."""
+        t_wall = time.perf_counter()
+        while not self._stop:
+            play, sl = self._gui.get("p_play"), self._gui.get("p_time")
+            ser = self._series.get(self._selected or "")
+            if play is None or sl is None or not play.value or ser is None:
+                return
+            now = time.perf_counter()
+            t = float(sl.value) + (now - t_wall)
+            t_wall = now
+            sl.value = float(ser.t[0]) if t > float(ser.t[-1]) else t
+            time.sleep(1.0 / 30.0)
 
     # ------------------------------------------------------------------ what-if
     @property
@@ -376,6 +464,7 @@ class PostureViewer:
             self._what_if = w
             self._model = built.model
             self._assess_cache.clear()
+            self._validation, self._series = {}, {}
             self._solve_count += 1
             if self._server is not None:
                 self._refresh_dropdown()
@@ -428,6 +517,7 @@ class PostureViewer:
             g["colour"] = col = gui.add_dropdown("Joint colour", ["effort", "compressive"],
                                                  initial_value=self._colour_by)
             col.on_update(lambda _: self.set_colour_by(str(col.value)))
+        self._build_playback_gui()
         if self.scenario is not None and self._what_if is not None:
             self._build_what_if_gui()
         with gui.add_folder("Export", expand_by_default=False):
@@ -500,6 +590,9 @@ class PostureViewer:
                 rows.append((f"RULA / REBA ({side})", f"{ru['grand'] if ru else '-'} / {_reba(rb)}"))
         for side, sw in (a.get("swivel") or {}).items():
             rows.append((f"swivel angle ({side}) [°]", _fmt(sw.get("angle_deg"), 1.0, 1)))
+        v = self._validation.get(alt.id)
+        if v:
+            rows.append(("validation", f"{v.get('verdict', '-')}" + (f" ({v['reason']})" if v.get("reason") else "")))
         if r.reason:
             rows.append(("reason", r.reason))
         body = "\n".join(f"| {k} | {v} |" for k, v in rows)
