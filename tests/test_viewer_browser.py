@@ -125,6 +125,24 @@ def test_viewer_in_headless_chromium(solved, browser, tmp_path):
         dd2.wait_for(timeout=20_000)
         assert dd2.input_value() == alternative_label(target)
         page2.close()
+        # what-if from the browser: a 30 N push re-solves in the background; the page shows it and
+        # stays usable (the old alternatives are listed until the new ones arrive)
+        force = page.get_by_label("Force [N]")
+        force.fill("30")
+        force.press("Enter")
+        sync_api.expect(page.get_by_text("solving…", exact=False)).to_be_visible(timeout=5_000)
+        assert viewer.solving   # typing "30" may queue "3" first: only the latest request is kept
+        dropdown.click()
+        assert page.get_by_role("option").count() == len(alts)
+        page.keyboard.press("Escape")
+        assert viewer.wait_idle(40)
+        sync_api.expect(page.get_by_text("solved in", exact=False)).to_be_visible(timeout=5_000)
+        assert 1 <= viewer.solve_count <= 2 and viewer.what_if.force_N == pytest.approx(30.0)
+        new = viewer.alternatives
+        assert all(np.allclose(a.result.task["force"], 30.0 * np.asarray(viewer.what_if.force_direction))
+                   for a in new)
+        sync_api.expect(dropdown).to_have_value(alternative_label(next(a for a in new if a.id == viewer.selected)))
+        print(f"what-if re-solve from the browser: {viewer.last_solve_time_s:.2f} s")
         page.close()
     finally:
         viewer.stop()
