@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +24,9 @@ __all__ = ["ValidationSeries", "ViewerError", "WhatIf", "alternative_label", "ap
 
 class ViewerError(DhmPostureError, ValueError):
     """The viewer cannot start or cannot read its input; the message says what to fix."""
+
+
+_RESULT_FIELDS = {f.name for f in fields(PostureResult)}
 
 
 def load_results(folder: str | Path) -> list[Alternative]:
@@ -53,7 +56,8 @@ def load_results(folder: str | Path) -> list[Alternative]:
             raise ViewerError(f"{summary}: row {i} names {file}, which is not in {out_dir}")
         try:
             data = json.loads(path.read_text())
-            data.pop("validation", None)   # added by 'dhm-posture validate'; see load_validation
+            if "validation" not in _RESULT_FIELDS:   # older PostureResult without the field
+                data.pop("validation", None)
             result = PostureResult.from_dict(data)
         except (json.JSONDecodeError, TypeError, AttributeError) as exc:
             raise ViewerError(f"{path}: not a posture result ({exc})") from None
