@@ -590,7 +590,7 @@ class PostureViewer:
                 rows.append((f"RULA / REBA ({side})", f"{ru['grand'] if ru else '-'} / {_reba(rb)}"))
         for side, sw in (a.get("swivel") or {}).items():
             rows.append((f"swivel angle ({side}) [°]", _fmt(sw.get("angle_deg"), 1.0, 1)))
-        v = self._validation.get(alt.id)
+        v = self._validation.get(alt.id) or getattr(r, "validation", None)
         if v:
             rows.append(("validation", f"{v.get('verdict', '-')}" + (f" ({v['reason']})" if v.get("reason") else "")))
         if r.reason:
