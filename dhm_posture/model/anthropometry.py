@@ -11,13 +11,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from statistics import NormalDist
 from types import MappingProxyType
 from typing import Literal
 
-from scipy.stats import norm
-
 from dhm_posture.errors import AnthropometryError
 from dhm_posture.model._data import load_table
+
+#: the standard normal distribution (stdlib: scipy.stats would cost ~1.5 s of import time)
+_Z = NormalDist()
 
 __all__ = ["LENGTH_KEYS", "SEGMENT_TYPES", "Anthropometry", "SegmentParameters", "Sex"]
 
@@ -139,7 +141,7 @@ class Anthropometry:
         p = _check_range("percentile", percentile, 0.0, 100.0, "%")
         if p in (0.0, 100.0):
             raise AnthropometryError("percentile", percentile, "must lie strictly inside (0, 100)")
-        stature = pop["stature_mean_m"] + norm.ppf(p / 100.0) * pop["stature_sd_m"]
+        stature = pop["stature_mean_m"] + _Z.inv_cdf(p / 100.0) * pop["stature_sd_m"]
         if mass_percentile is None:
             mass = pop["bmi_mean"] * stature**2
         else:
@@ -148,7 +150,7 @@ class Anthropometry:
                 raise AnthropometryError(
                     "mass_percentile", mass_percentile, "must lie strictly inside (0, 100)"
                 )
-            mass = pop["mass_mean_kg"] + norm.ppf(mp / 100.0) * pop["mass_sd_kg"]
+            mass = pop["mass_mean_kg"] + _Z.inv_cdf(mp / 100.0) * pop["mass_sd_kg"]
         a = cls.from_stature_mass(sex, stature, mass)
         return cls(
             a.sex, a.stature, a.mass, a.segments, a.dims,
