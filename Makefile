@@ -17,6 +17,7 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/dhm-posture solve environments/a_reach_over_box.yaml -o demo_output/a_reach_over_box
+	$(VENV)/bin/dhm-posture validate demo_output/a_reach_over_box --scenario environments/a_reach_over_box.yaml
 	$(VENV)/bin/dhm-posture report demo_output/a_reach_over_box -o demo_output/a_reach_over_box/report.html
 
 # the viewer's browser test drives Debian's chromium (tests/test_viewer_browser.py); installed when missing
@@ -36,6 +37,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_solver.py
 	$(PY) benchmarks/bench_features.py
 	$(PY) benchmarks/bench_scenario.py
+	$(PY) benchmarks/bench_controller.py
 
 clean:
 	rm -rf $(VENV) demo_output .pytest_cache
