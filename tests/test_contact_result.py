@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from dhm_posture.contact import PlanarRegion
 from dhm_posture.solve import PosturePredictor, SupportContact, Target, Task
@@ -28,3 +29,17 @@ def test_reported_contacts_reproduce_the_torques(male):
     sole = next(c for c in r.contacts if c.site.endswith("_sole"))
     assert abs(sole.free_moment) <= sole.mu * 0.2 * sole.normal_force   # within torsional friction
     assert r.task["end_effector"] == "r_palm" and r.task["force"] == [50.0, 0.0, 0.0]
+
+
+def test_contact_reports_its_region(male):
+    pr = PosturePredictor(male)
+    table = PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (0.6, 0.4))
+    task = Task("r_palm", Target([0.62, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50.0, 0, 0])
+    r = pr.predict(task, supports=[SupportContact("l_palm", table)])
+    c = next(c for c in r.contacts if c.surface == "table")
+    reg = np.asarray(c.region)
+    assert reg.shape == (4, 3)
+    assert np.allclose(reg[:, 2], 0.9)                                        # in the table plane
+    assert np.ptp(reg[:, 0]) == pytest.approx(0.6) and np.ptp(reg[:, 1]) == pytest.approx(0.4)
+    lo, hi = reg.min(axis=0), reg.max(axis=0)
+    assert np.all(np.asarray(c.position)[:2] >= lo[:2] - 1e-9) and np.all(np.asarray(c.position)[:2] <= hi[:2] + 1e-9)

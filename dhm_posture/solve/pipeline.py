@@ -509,9 +509,14 @@ class PosturePredictor:
             fn = float(f @ n)
             ft = float(np.linalg.norm(f - fn * n))
             free_m = float(x[prob.X[f"tn{i}"]][0]) * bw if c.area_contact else 0.0
+            if isinstance(c.surface, PlanarRegion):
+                poly = c.surface.polygon
+                region = c.surface.origin + poly[:, :1] * c.surface.x_axis + poly[:, 1:2] * c.surface.y_axis
+            else:
+                region = np.vstack([c.surface.p1, c.surface.p2])
             contacts.append(ContactResult(c.site, c.surface.name, params.tolist(), pos.tolist(), n.tolist(),
                                           f.tolist(), fn, ft, math.degrees(math.atan2(ft, max(fn, 1e-12))),
-                                          c.friction, free_m))
+                                          c.friction, free_m, region.tolist()))
             if c.area_contact:
                 Tf = Tseg[:, 4 * m.segment_index(c.site[0] + "_foot"):][:, :4]
                 verts = (Tf[:3, :3] @ sole_corners_local(m, c.site[0]).T).T + Tf[:3, 3]

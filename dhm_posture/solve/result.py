@@ -58,6 +58,8 @@ class ContactResult:
         mu: friction coefficient; the force is inside the cone when tan(beta) <= mu.
         free_moment: torsional (free) moment about the normal at the centre of pressure [N m]
             (area contacts: soles; 0 for point contacts).
+        region: the support region the contact was allowed in [m], world: the polygon's corners
+            of a planar region, the axis end points of a cylinder.
     """
 
     site: str
@@ -71,6 +73,7 @@ class ContactResult:
     friction_angle_deg: float
     mu: float
     free_moment: float = 0.0
+    region: list[list[float]] = field(default_factory=list)
 
 
 @dataclass

@@ -714,7 +714,7 @@ class PostureViewer:
             self._add(f"{base}/arrow", _mesh(sc, f"{base}/arrow", am, (0, 120, 255)))
             self._add(f"{base}/label", sc.add_label(
                 f"{base}/label", f"{c.site}: {np.linalg.norm(f):.0f} N", position=pos + ARROW_M_PER_N * f))
-            region = self._region_outline(c.surface, pos, np.asarray(c.normal, float))
+            region = self._region_outline(c.surface, pos, np.asarray(c.normal, float), c.region)
             self._add(f"{base}/region", sc.add_line_segments(f"{base}/region", region, (0, 120, 255),
                                                              thickness=0.006))
         # ground
@@ -736,9 +736,13 @@ class PostureViewer:
                 self._add(f"/ground/{key}", sc.add_line_segments(f"/ground/{key}", closed_polyline(p), col,
                                                                  thickness=0.005))
 
-    def _region_outline(self, surface: str, position: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """Outline of the supporting feature (``"<object>/<feature>#k"`` -> the feature), else a
-        0.1 m square around the contact point in its tangent plane."""
+    def _region_outline(self, surface: str, position: np.ndarray, normal: np.ndarray,
+                        region: list | None = None) -> np.ndarray:
+        """Outline of the support region the solver used (``ContactResult.region``, a polygon);
+        for older results the supporting feature (``"<object>/<feature>#k"`` -> the feature), else
+        a 0.1 m square around the contact point in its tangent plane."""
+        if region is not None and len(region) >= 3:
+            return closed_polyline(np.asarray(region, float) + 0.002 * normal)
         feat_name = surface.split("#", 1)[0]
         if self._features is not None:
             try:
