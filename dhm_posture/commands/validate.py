@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from dhm_posture.errors import DhmPostureError
+from dhm_posture.solve.result import json_safe
 
 NAME = "validate"
 HELP = "hold the postures of a results folder in a MuJoCo simulation and add the verdicts"
@@ -44,19 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--series", action="store_true", help="also write validation_<id>.json with the time series")
 
 
-def _clean(v: Any) -> Any:
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_clean(x) for x in v]
-    return v
-
-
 def _put(path: Path, data: Any) -> None:
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_clean(data), indent=1))
+    tmp.write_text(json.dumps(json_safe(data), indent=1))
     tmp.replace(path)
 
 

@@ -7,7 +7,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
-__all__ = ["REASONS", "ContactResult", "PostureResult", "StageResult", "Status"]
+__all__ = ["REASONS", "ContactResult", "PostureResult", "StageResult", "Status", "json_safe"]
 
 Status = Literal["feasible", "infeasible"]
 #: reason codes of an infeasible result
@@ -129,7 +129,7 @@ class PostureResult:
 
     def to_json(self, **kwargs: Any) -> str:
         """JSON text; NaN and infinities are written as JSON ``null``."""
-        return json.dumps(_clean(self.to_dict()), **kwargs)
+        return json.dumps(json_safe(self.to_dict()), **kwargs)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PostureResult:
@@ -150,11 +150,12 @@ class PostureResult:
         return cls.from_dict(json.loads(text))
 
 
-def _clean(v: Any) -> Any:
+def json_safe(v: Any) -> Any:
+    """``v`` with NaN and infinities (at any depth of dicts, lists, tuples) replaced by ``None``."""
     if isinstance(v, float):
         return v if math.isfinite(v) else None
     if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
+        return {k: json_safe(x) for k, x in v.items()}
     if isinstance(v, list | tuple):
-        return [_clean(x) for x in v]
+        return [json_safe(x) for x in v]
     return v
