@@ -56,8 +56,8 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
                            environment_map=bool(getattr(args, "environment_map", False)),
                            validation=validation, series=series)
     viewer.start(args.port, host=args.host)
-    print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
-    try:
+    try:   # the announcement inside: a Ctrl-C right after it still stops cleanly
+        print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
         while stop_event is None or not stop_event.is_set():
             time.sleep(0.2)
     except KeyboardInterrupt:
