@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import trimesh
 
 from dhm_posture.contact.surfaces import PlanarRegion
 from dhm_posture.environment.collision import CollisionChecker
@@ -32,6 +33,7 @@ from dhm_posture.environment.selection import (
     contact_sets,
     counter_moment,
     feasible_features,
+    limb_reach,
     monitored_joints,
     reachable_features,
     support_candidates,
@@ -249,8 +251,6 @@ class _Solver:
 
 
 def _mesh_distance(mesh: Any, point: np.ndarray) -> float:
-    import trimesh
-
     tris = np.asarray(mesh.triangles)
     pts = np.repeat(np.asarray(point, float)[None, :], len(tris), axis=0)
     cp = trimesh.triangles.closest_point(tris, pts)
@@ -282,8 +282,6 @@ def _line_blocked(model: HumanModel, r0: PostureResult, cand: Any, tris: dict[st
     planar face that looks away from the limb's driving joint (shoulder, hip) in the unsupported
     posture, or, for a leg, a straight line from the hip to the target site that crosses an object
     (the supporting object excepted within 5 mm of the site). Such supports lie behind obstacles (not in the paper)."""
-    from dhm_posture.environment.selection import limb_reach
-
     j = np.asarray(r0.segment_frames[limb_reach(model, cand.site).driving_segment], float)[:3, 3]
     surf = cand.contact.surface
     init = np.asarray(cand.contact.initial, float)

@@ -278,8 +278,8 @@ def _merge_vertices(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return v[first], inv[f]
 
 
-def _clean(v: np.ndarray, f: np.ndarray, what: str, path: str | Path | None) -> trimesh.Trimesh:
-    """Validate a mesh already in metres: non-empty, finite; merge vertices, drop degenerate faces."""
+def _check_geometry(v: np.ndarray, f: np.ndarray, what: str, path: str | Path | None) -> None:
+    """Raise when a mesh has no triangles or non-finite vertices."""
     if len(f) == 0 or len(v) == 0:
         raise MeshError(f"{what} has no triangles; export the surface mesh, not points/curves",
                         path=path, field="file")
@@ -287,6 +287,11 @@ def _clean(v: np.ndarray, f: np.ndarray, what: str, path: str | Path | None) -> 
         bad = int((~np.isfinite(v).all(axis=1)).sum())
         raise MeshError(f"{what} has {bad} vertices with NaN/inf coordinates; repair the export",
                         path=path, field="file")
+
+
+def _clean(v: np.ndarray, f: np.ndarray, what: str, path: str | Path | None) -> trimesh.Trimesh:
+    """Validate a mesh already in metres: non-empty, finite; merge vertices, drop degenerate faces."""
+    _check_geometry(v, f, what, path)
     if f.ndim != 2 or f.shape[1] != 3 or f.min() < 0 or f.max() >= len(v):
         raise MeshError(f"{what} has malformed faces (need (n, 3) indices into the vertex list)",
                         path=path, field="file")
@@ -401,13 +406,7 @@ def load_mesh(path: str | Path, *, units: Literal["m", "mm", "in"] = "m", up: Li
 
     placed = []
     for obj_name, v, f in parts:
-        if len(f) == 0 or len(v) == 0:
-            raise MeshError(f"object {obj_name!r} has no triangles; export the surface mesh",
-                            path=p, field="file")
-        if not np.all(np.isfinite(v)):
-            bad = int((~np.isfinite(v).all(axis=1)).sum())
-            raise MeshError(f"object {obj_name!r} has {bad} vertices with NaN/inf coordinates; repair the export",
-                            path=p, field="file")
+        _check_geometry(v, f, f"object {obj_name!r}", p)   # before placing: the extent check needs finite numbers
         placed.append((obj_name, *_apply(M, v, f)))
     lo = np.min([v.min(axis=0) for _, v, _ in placed], axis=0)
     hi = np.max([v.max(axis=0) for _, v, _ in placed], axis=0)
