@@ -7,7 +7,8 @@ import importlib
 from types import ModuleType
 
 #: module names (in ``dhm_posture.commands``) in the order they are listed by ``--help``
-COMMANDS: tuple[str, ...] = ("model", "urdf", "solve", "features", "schema", "report", "view", "validate")
+COMMANDS: tuple[str, ...] = ("model", "urdf", "solve", "features", "schema", "report", "view", "validate", "simulate", "sweep",
+                              "sweep_report")
 
 
 def load_commands() -> list[ModuleType]:
