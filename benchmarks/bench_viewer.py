@@ -1,0 +1,191 @@
+"""Benchmark: ``dhm-posture view RESULTS_DIR`` — how soon a results folder with 5 alternatives is
+interactive in a browser, and how soon a what-if re-solve shows new results.
+
+Each repetition starts the command in a fresh process and opens the page in a fresh context
+(cold cache) of one already running headless Chromium (``/usr/bin/chromium`` driven by Playwright,
+as in ``tests/test_viewer_browser.py``). Timed from just before the process is started:
+
+- *listening*: the port accepts a TCP connection;
+- *interactive*: the page's *Alternative* dropdown holds a posture label (``p<k>: ...``);
+- with ``--scenario`` also *what-if ready* (the *Force [N]* control is on the page) and the
+  *what-if re-solve*: from typing a 30 N force into the page to the *solved in* status line.
+
+Peer, in the same run: a bare viser server (``import viser``, one dropdown of 5 labels, empty
+scene) started and opened the same way; its *interactive* time is a floor that no viser app on
+this machine can beat (Python start + viser import + Chromium loading viser's client).
+Goals: interactive <= 3 s (issue 7); what-if re-solve <= 5 s.
+
+Run: ``.venv/bin/python benchmarks/bench_viewer.py [--repeat 3] [--results DIR]`` (without
+``--results`` the results are made with ``dhm-posture solve environments/a_reach_over_box.yaml``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import figure, machine
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "environments" / "a_reach_over_box.yaml"
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--use-gl=swiftshader",
+        "--enable-unsafe-swiftshader"]
+LABEL = re.compile(r"^p\d+: ")
+
+#: the peer: a bare viser server with one dropdown (5 labels) and an empty scene
+_BARE = """
+import sys, time
+import viser
+s = viser.ViserServer(host="127.0.0.1", port=int(sys.argv[1]), verbose=False)
+s.gui.add_dropdown("Alternative", [f"p{k}: peer" for k in range(5)])
+print("listening", flush=True)
+while True:
+    time.sleep(1)
+"""
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _cli() -> list[str]:
+    exe = Path(sys.executable).with_name("dhm-posture")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "dhm_posture.cli"]
+
+
+def _wait_listening(port: int, proc: subprocess.Popen, timeout: float = 30.0) -> float:
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return time.perf_counter()
+        except OSError:
+            if proc.poll() is not None or time.monotonic() > end:
+                raise RuntimeError(f"nothing listens on {port} (exit status {proc.poll()})") from None
+            time.sleep(0.005)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def open_once(browser, cmd: list[str], port: int, *, what_if: bool) -> dict[str, float]:
+    """Start ``cmd`` (serving ``port``), open the page; the times [s] after the start."""
+    from playwright.sync_api import expect
+
+    ctx = browser.new_context(viewport={"width": 1200, "height": 800})
+    page = ctx.new_page()
+    out: dict[str, float] = {}
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"}, cwd=ROOT)
+    try:
+        out["listening"] = _wait_listening(port, proc) - t0
+        t_goto = time.perf_counter()
+        page.goto(f"http://127.0.0.1:{port}/", timeout=30_000)
+        dd = page.get_by_role("combobox", name="Alternative")
+        expect(dd).to_have_value(LABEL, timeout=30_000)
+        t = time.perf_counter()
+        out["interactive"], out["browser_part"] = t - t0, t - t_goto
+        if what_if:
+            force = page.get_by_label("Force [N]")
+            force.wait_for(timeout=30_000)
+            out["what_if_ready"] = time.perf_counter() - t0
+            t_w = time.perf_counter()
+            force.fill("30")
+            force.press("Enter")
+            expect(page.get_by_text("solved in", exact=False)).to_be_visible(timeout=60_000)
+            out["what_if_resolve"] = time.perf_counter() - t_w
+    finally:
+        ctx.close()
+        _stop(proc)
+    return out
+
+
+def make_results(folder: Path) -> Path:
+    subprocess.run([*_cli(), "solve", str(SCENARIO), "-o", str(folder)], check=True, cwd=ROOT,
+                   stdout=subprocess.DEVNULL)
+    return folder
+
+
+def _uptime() -> str:
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "?"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--results", type=Path, default=None, help="results folder (default: solve scenario (a))")
+    args = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    print("machine:", machine())
+    print("load average (1, 5, 15 min) at start:", _uptime())
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.results or make_results(Path(tmp) / "results_a")
+        n_alt = len(json.loads((folder / "summary.json").read_text()))
+        print(f"results folder {folder}: {n_alt} alternatives")
+        runs: dict[str, list[dict[str, float]]] = {"results": [], "results+scenario": [], "peer": []}
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+            try:
+                for _ in range(args.repeat):
+                    port = free_port()
+                    runs["results"].append(open_once(
+                        browser, [*_cli(), "view", str(folder), "--port", str(port), "-o", tmp], port,
+                        what_if=False))
+                    port = free_port()
+                    runs["results+scenario"].append(open_once(
+                        browser, [*_cli(), "view", str(folder), "--scenario", str(SCENARIO), "--port", str(port),
+                                  "-o", tmp], port, what_if=True))
+                    port = free_port()
+                    runs["peer"].append(open_once(browser, [sys.executable, "-c", _BARE, str(port)], port,
+                                                  what_if=False))
+                    print("  " + " | ".join(f"{k}: " + ", ".join(f"{n} {v:.2f}" for n, v in r[-1].items())
+                                            for k, r in runs.items()), flush=True)
+            finally:
+                browser.close()
+    print("load average (1, 5, 15 min) at end:", _uptime())
+
+    def med(kind: str, key: str) -> float:
+        return statistics.median(r[key] for r in runs[kind])
+
+    peer = med("peer", "interactive")
+    peer_s = f"bare viser server (empty scene, 1 dropdown): {peer:.2f} s"
+    figure("viewer", "view_results_listening", med("results", "listening"), "s", "",
+           f"bare viser server listening: {med('peer', 'listening'):.2f} s")
+    figure("viewer", "view_results_interactive", med("results", "interactive"), "s", "<= 3", peer_s)
+    figure("viewer", "view_results_scenario_listening", med("results+scenario", "listening"), "s", "",
+           f"bare viser server listening: {med('peer', 'listening'):.2f} s")
+    figure("viewer", "view_results_scenario_interactive", med("results+scenario", "interactive"), "s", "<= 3", peer_s)
+    figure("viewer", "view_results_browser_part", med("results", "browser_part"), "s", "",
+           f"bare viser server, page load to dropdown: {med('peer', 'browser_part'):.2f} s")
+    figure("viewer", "view_results_scenario_what_if_ready", med("results+scenario", "what_if_ready"), "s", "",
+           "what-if controls on the page")
+    figure("viewer", "view_what_if_resolve", med("results+scenario", "what_if_resolve"), "s", "<= 5",
+           "scenario (a), 30 N task force, typed into the page")
+
+
+if __name__ == "__main__":
+    main()
