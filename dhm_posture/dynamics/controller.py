@@ -12,10 +12,11 @@ Each control step solves two quadratic programs, as in the paper:
    contact body: one point 3 rows, two points 3 + 2, three or more the body's 6-D acceleration),
    linearised friction cones (4-sided pyramid of slope ``0.95 mu`` per point, its first tangent
    along the support's reference tangential force; minimum normal force ``d_c``), and the
-   actuator limits ``-tau_neg <= tau <= tau_pos``. Objective: task accelerations (COM, thorax,
-   head, end-effectors) toward zero (a hold; planned accelerations of a minimum-jerk trajectory
-   are not an input of this version), joint accelerations toward
-   zero, torques toward the reference static torques (the *gravity compensation* objective of
+   actuator limits ``-tau_neg <= tau <= tau_pos``. Objective: task accelerations toward the
+   planned ones (COM: ``J qdd = a_com``; end-effectors: ``J qdd + Jdot qd = a_ref`` with the
+   reference acceleration of a minimum-jerk trajectory; thorax and head toward zero; all zero in a
+   hold), joint accelerations toward the reference joint accelerations (zero without a joint
+   trajectory), torques toward the reference static torques (the *gravity compensation* objective of
    sec. 3.3 item 7) and support forces toward the reference ones (item 6, with the static
    solver's forces as the desired ones instead of zero).
    ``w_ext`` is the known task wrench on the body (minus the force the hand exerts on the
@@ -24,12 +25,20 @@ Each control step solves two quadratic programs, as in the paper:
    virtual PD wrenches (B.12) on the COM (force), thorax and head (moments), end-effectors
    (6-D wrenches) and contact-force corrections ``df``. Constraints: the floating base is in
    static equilibrium under them (B.14: the virtual wrenches are produced through the contacts),
-   and ``f_ff + df`` stays in the friction pyramids (B.15). ``tau_fb = (J^T W - J_c^T df)[a] +
+   and ``f_ff + df`` stays in the friction pyramids (B.15). The PD wrenches act on the position
+   error and on the velocity error against the reference velocity (``W = L (K e + D (v_ref -
+   J qd))``; ``v_ref`` = 0 in a hold). ``tau_fb = (J^T W - J_c^T df)[a] +
    tau_posture`` (B.18) with ``tau_posture = K e + D de`` (B.13). ``tau_posture`` appears in
    no constraint of B.17, so its QP solution is its desired value; it is added directly.
 
 ``tau = tau_ff + tau_fb`` (B.19), clipped to the actuator limits, is held for the control step
 (0.01 s) while MuJoCo integrates with a finer step.
+
+Moving references: :meth:`WholeBodyController.set_reference` replaces the reference between two
+steps (same number of end-effectors); :meth:`WholeBodyController.set_contacts` replaces the
+contact set (the QPs are rebuilt for a new set and cached per set; points kept from the previous
+set keep their anchors). A force the hand exerts on an object (a push) is the end-effector
+target's ``force`` (the feedforward wrench); a hand *held* on a support is a contact point.
 
 Sign convention: ``f`` is the force *on the body* (the paper's ``f_c`` is its opposite, hence
 its ``-J_c^t f_c``).
@@ -183,6 +192,10 @@ class EndEffectorTarget:
             receives ``-force`` (applied by the caller to the simulation; the controller uses it
             as the feedforward wrench).
         moment: moment exerted on the environment [N m] (world).
+        velocity, acceleration: reference linear velocity [m/s] and acceleration [m/s^2] of the
+            site (world); zero: a hold.
+        angular_velocity, angular_acceleration: reference angular velocity [rad/s] and
+            acceleration [rad/s^2] (world); used only with a ``rotation``.
     """
 
     site: int
@@ -190,6 +203,10 @@ class EndEffectorTarget:
     rotation: np.ndarray | None = None
     force: np.ndarray = field(default_factory=lambda: np.zeros(3))
     moment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    angular_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass(frozen=True)
@@ -205,6 +222,10 @@ class ControlReference:
         support_forces: reference force on the body per support [N] (world), keys = ContactPoint.support.
         torques: reference joint torques [N m] (velocity-space hinge order, i.e. the order of
             ``index.dof_adr``); zeros: minimise torques.
+        com_velocity, com_acceleration: reference COM velocity [m/s] and acceleration [m/s^2];
+            ``None``: zero (a hold).
+        joint_velocity, joint_acceleration: reference joint velocities [rad/s] and accelerations
+            [rad/s^2] of the joint-posture trajectory (hinge order, like ``torques``); ``None``: zero.
     """
 
     qpos: np.ndarray
@@ -214,6 +235,10 @@ class ControlReference:
     end_effectors: tuple[EndEffectorTarget, ...] = ()
     support_forces: dict[str, np.ndarray] = field(default_factory=dict)
     torques: np.ndarray | None = None
+    com_velocity: np.ndarray | None = None
+    com_acceleration: np.ndarray | None = None
+    joint_velocity: np.ndarray | None = None
+    joint_acceleration: np.ndarray | None = None
 
 
 @dataclass
@@ -388,20 +413,14 @@ class WholeBodyController:
         self._mj = mujoco
         self.m = mjmodel
         self.index = index
-        self.contacts = tuple(contacts)
-        if not self.contacts:
-            raise ControllerError("contacts is empty: give the support points (ContactPoint) of the posture")
-        for c in self.contacts:
-            if not (c.mu >= 0 and math.isfinite(c.mu)):
-                raise ControllerError(f"contact {c.support!r}: mu={c.mu!r} must be >= 0")
         self.ref = reference
         self.w = weights or ControllerWeights()
         self.k = gains or ControllerGains()
+        self.solver = solver
         self.nv = int(mjmodel.nv)
         self.a = np.asarray(index.dof_adr, int)
         self.b = np.arange(index.free_dof_adr, index.free_dof_adr + 6)
         self.n = len(self.a)
-        self.npt = len(self.contacts)
         self.pelvis = index.body("pelvis")
         self.thorax = index.body(thorax)
         self.head = index.body(head)
@@ -410,18 +429,32 @@ class WholeBodyController:
         self.tau_lo = mjmodel.actuator_forcerange[act, 0].copy()
         self.tau_hi = mjmodel.actuator_forcerange[act, 1].copy()
         self.weight = self.mass * 9.81
-        #: torque scale of the gravity term: capacity in the direction of the reference torque
-        self.tau_scale = np.zeros(self.n)
+        self._set_torque_reference(reference)
+        self.ne = len(reference.end_effectors)
+        self._jp = np.zeros((3, self.nv))
+        self._jr = np.zeros((3, self.nv))
+        self._M = np.zeros((self.nv, self.nv))
+        self._qp_cache: dict[tuple, tuple[_Qp, _Qp, _Qp]] = {}
+        self.contacts: tuple[ContactPoint, ...] = ()
+        self.p0 = np.zeros((0, 3))
+        self.reset_anchor = True
+        self._init_contacts(contacts)
+
+    # ------------------------------------------------------------------ references and contacts
+    def _set_torque_reference(self, reference: ControlReference) -> None:
         self.tau_ref = (np.zeros(self.n) if reference.torques is None
                         else np.asarray(reference.torques, float).reshape(self.n))
+        #: torque scale of the gravity term: capacity in the direction of the reference torque
         self.tau_scale = np.maximum(np.where(self.tau_ref >= 0, self.tau_hi, -self.tau_lo), 1.0)
-        # friction pyramid rows per point: n.f >= d_c ; |t_i.f| <= mu' n.f, mu' = cone_margin * mu. The first
-        # tangent is along the tangential part of the support's reference force, so that a reference force
-        # inside Coulomb's cone lies inside the pyramid too.
-        rows = []
-        for c in self.contacts:
+
+    def _pyramids(self) -> None:
+        """Friction pyramid rows per point: n.f >= d_c ; |t_i.f| <= mu' n.f, mu' = cone_margin * mu. The
+        first tangent is along the tangential part of the support's reference force, so that a reference
+        force inside Coulomb's cone lies inside the pyramid too."""
+        self.E = np.zeros((5 * self.npt, 3 * self.npt))
+        for i, c in enumerate(self.contacts):
             n = np.asarray(c.normal, float) / np.linalg.norm(c.normal)
-            fr = np.asarray(reference.support_forces.get(c.support, np.zeros(3)), float)
+            fr = np.asarray(self.ref.support_forces.get(c.support, np.zeros(3)), float)
             ft = fr - (fr @ n) * n
             if np.linalg.norm(ft) > 1e-6 * max(1.0, float(np.linalg.norm(fr))):
                 t1 = ft / np.linalg.norm(ft)
@@ -429,46 +462,104 @@ class WholeBodyController:
             else:
                 t1, t2 = _tangents(n)
             mu = c.mu * self.k.cone_margin
-            rows.append(np.array([n, mu * n - t1, mu * n + t1, mu * n - t2, mu * n + t2]))
-        self.E = np.zeros((5 * self.npt, 3 * self.npt))
-        for i, R in enumerate(rows):
-            self.E[5 * i: 5 * i + 5, 3 * i: 3 * i + 3] = R
-        self.e_lo = np.tile([self.k.min_normal_force, 0, 0, 0, 0], self.npt).astype(float)
-        # contact-acceleration directions: the first point of a body all 3, later points of the same
-        # body only across the line to the first one (the along-line component is implied: rigid body)
-        self.supports = sorted({c.support for c in self.contacts})
-        self.p0 = np.zeros((self.npt, 3))
+            self.E[5 * i: 5 * i + 5, 3 * i: 3 * i + 3] = np.array([n, mu * n - t1, mu * n + t1, mu * n - t2,
+                                                                   mu * n + t2])
+
+    def _init_contacts(self, contacts: Sequence[ContactPoint]) -> None:
+        contacts = tuple(contacts)
+        if not contacts:
+            raise ControllerError("contacts is empty: give the support points (ContactPoint) of the posture")
+        for c in contacts:
+            if not isinstance(c, ContactPoint):
+                raise ControllerError(f"contacts must be ContactPoint objects, got {type(c).__name__}")
+            if not (c.mu >= 0 and math.isfinite(c.mu)):
+                raise ControllerError(f"contact {c.support!r}: mu={c.mu!r} must be >= 0")
+        old = {(c.support, c.body, tuple(np.asarray(c.local, float))): i for i, c in enumerate(self.contacts)}
+        old_p0 = self.p0
+        self.contacts = contacts
+        self.npt = npt = len(contacts)
+        self._pyramids()
+        self.e_lo = np.tile([self.k.min_normal_force, 0, 0, 0, 0], npt).astype(float)
+        self.supports = sorted({c.support for c in contacts})
+        self._support_rows = {s: [i for i, c in enumerate(contacts) if c.support == s] for s in self.supports}
         # contact-acceleration rows per body: one point 3 rows; two points 3 + 2 (the component along
         # the line between them is implied by rigidity); three or more: the body's 6-D acceleration
         self._groups: dict[int, list[int]] = {}
-        for i, c in enumerate(self.contacts):
+        for i, c in enumerate(contacts):
             self._groups.setdefault(c.body, []).append(i)
         self.nacc = sum(3 if len(g) == 1 else 5 if len(g) == 2 else 6 for g in self._groups.values())
-        self.R0: dict[int, np.ndarray] = {}
-        self.nff = self.nv + 3 * self.npt
-        nacc = self.nacc
-        self.qp_ff = _Qp(self.nff, 6 + nacc + 5 * self.npt + self.n, solver)
-        self.qp_ff_soft = _Qp(self.nff, 6 + 5 * self.npt + self.n, solver)
-        self.ne = len(reference.end_effectors)
-        self.nfb = 9 + 6 * self.ne + 3 * self.npt
-        self.qp_fb = _Qp(self.nfb, 6 + 5 * self.npt, solver)
-        self.solver = solver
-        self._jp = np.zeros((3, self.nv))
-        self._jr = np.zeros((3, self.nv))
-        self._M = np.zeros((self.nv, self.nv))
-        self.reset_anchor = True
+        self.nff = self.nv + 3 * npt
+        self.nfb = 9 + 6 * self.ne + 3 * npt
+        key = (npt, self.nacc, self.ne)
+        if key not in self._qp_cache:
+            self._qp_cache[key] = (_Qp(self.nff, 6 + self.nacc + 5 * npt + self.n, self.solver),
+                                   _Qp(self.nff, 6 + 5 * npt + self.n, self.solver),
+                                   _Qp(self.nfb, 6 + 5 * npt, self.solver))
+        self.qp_ff, self.qp_ff_soft, self.qp_fb = self._qp_cache[key]
+        for q in (self.qp_ff, self.qp_ff_soft, self.qp_fb):
+            q.active = np.zeros(0, dtype=int)   # rows mean other things in a new set
+        # anchors: points of the previous set keep theirs; new points are anchored at the next step
+        self.p0 = np.zeros((npt, 3))
+        self._new_points: list[int] = []
+        for i, c in enumerate(contacts):
+            j = old.get((c.support, c.body, tuple(np.asarray(c.local, float))))
+            if j is not None and not self.reset_anchor:
+                self.p0[i] = old_p0[j]
+            else:
+                self._new_points.append(i)
+        # orientation anchors of bodies held by 3+ points: kept when the body keeps all its points
+        kept = {c.body for i, c in enumerate(contacts) if i not in self._new_points}
+        self.R0 = {b: R for b, R in getattr(self, "R0", {}).items() if b in kept and b not in
+                   {contacts[i].body for i in self._new_points}}
+
+    def set_reference(self, reference: ControlReference) -> None:
+        """Track ``reference`` from the next step on (a moving reference: call it every control step).
+
+        Raises:
+            ControllerError: a different number of end-effectors than the controller was built with.
+        """
+        if not isinstance(reference, ControlReference):
+            raise ControllerError(f"reference must be a ControlReference, got {type(reference).__name__}")
+        if len(reference.end_effectors) != self.ne:
+            raise ControllerError(f"reference.end_effectors has {len(reference.end_effectors)} targets; the "
+                                  f"controller was built with {self.ne} (build another controller to change it)")
+        old = self.ref.support_forces
+        self.ref = reference
+        self._set_torque_reference(reference)
+        if reference.support_forces is not old:
+            self._pyramids()
+
+    def set_contacts(self, contacts: Sequence[ContactPoint]) -> None:
+        """Replace the contact set (e.g. a hand put on a support between two task states).
+
+        Points also in the previous set keep their anchor; new points are held where they are at
+        the next step. The QPs of each contact-set size are built once and cached.
+
+        Raises:
+            ControllerError: an empty set or a bad friction coefficient.
+        """
+        self._init_contacts(contacts)
 
     # ------------------------------------------------------------------ model queries
     def _point(self, d: mujoco.MjData, c: ContactPoint) -> np.ndarray:
         return d.xpos[c.body] + d.xmat[c.body].reshape(3, 3) @ c.local
 
-    def anchor(self, d: mujoco.MjData) -> None:
-        """Take the current contact-point positions (and contact-body orientations) as the ones to hold."""
-        for i, c in enumerate(self.contacts):
-            self.p0[i] = self._point(d, c)
+    def anchor(self, d: mujoco.MjData, points: Sequence[int] | None = None) -> None:
+        """Take the current contact-point positions (and contact-body orientations) as the ones to hold.
+
+        Args:
+            d: the simulation state.
+            points: indices of the points to anchor (default all).
+        """
+        idx = range(self.npt) if points is None else points
+        for i in idx:
+            self.p0[i] = self._point(d, self.contacts[i])
         for body in self._groups:
-            self.R0[body] = d.xmat[body].reshape(3, 3).copy()
-        self.reset_anchor = False
+            if points is None or body not in self.R0:
+                self.R0[body] = d.xmat[body].reshape(3, 3).copy()
+        if points is None:
+            self.reset_anchor = False
+        self._new_points = []
 
     def _contact_terms(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(J_c, A_acc, b_acc)``: point Jacobians (3 per point) and the contact-acceleration rows
@@ -524,6 +615,8 @@ class WholeBodyController:
         mj, m, w, k = self._mj, self.m, self.w, self.k
         if self.reset_anchor:
             self.anchor(d)
+        elif self._new_points:
+            self.anchor(d, self._new_points)
         nv, a, b, npt = self.nv, self.a, self.b, self.npt
         mj.mj_fullM(m, d, self._M)
         M = self._M
@@ -538,13 +631,20 @@ class WholeBodyController:
         Jhd = np.zeros((3, nv))
         mj.mj_jacBody(m, d, None, Jhd, self.head)
         Jee = []
+        aee = []   # planned end-effector accelerations minus Jdot qd
         wext = np.zeros(nv)
+        qd = d.qvel
         for e in self.ref.end_effectors:
             jp, jr = np.zeros((3, nv)), np.zeros((3, nv))
             mj.mj_jacSite(m, d, jp, jr, e.site)
             J6 = np.vstack([jp, jr])
             Jee.append(J6)
             wext += J6.T @ np.concatenate([-np.asarray(e.force, float), -np.asarray(e.moment, float)])
+            acc = np.concatenate([e.acceleration, e.angular_acceleration if e.rotation is not None else np.zeros(3)])
+            if qd.any():
+                mj.mj_jacDot(m, d, jp, jr, d.site_xpos[e.site], int(m.site_bodyid[e.site]))
+                acc = acc - np.concatenate([jp @ qd, jr @ qd])
+            aee.append(acc)
         e_dyn = h - wext  # M qdd + e_dyn = S^T tau + Jc^T f
         # ---------------- feedforward QP: x = [qdd, f]
         nff = self.nff
@@ -558,21 +658,24 @@ class WholeBodyController:
             g[cols] -= weight * Ablk.T @ rhs
 
         qs, fs = slice(0, nv), slice(nv, nff)
-        add(Jcom, np.zeros(3), w.com, qs)
+        ref = self.ref
+        add(Jcom, np.zeros(3) if ref.com_acceleration is None else np.asarray(ref.com_acceleration, float),
+            w.com, qs)
         add(Jth, np.zeros(3), w.thorax, qs)
         add(Jhd, np.zeros(3), w.head, qs)
-        for J6 in Jee:
-            add(J6, np.zeros(6), w.hand, qs)
+        for J6, acc in zip(Jee, aee, strict=True):
+            add(J6, acc, w.hand, qs)
         H[qs, qs] += w.posture * np.eye(nv)
+        if ref.joint_acceleration is not None:
+            g[a] -= w.posture * np.asarray(ref.joint_acceleration, float)
         # torques toward the reference static torques, normalised by the capacity in their direction
         Ds = Da / self.tau_scale[:, None]
         H += w.gravity * Ds.T @ Ds
         g += w.gravity * Ds.T @ ((ea - self.tau_ref) / self.tau_scale)
         # support forces toward the references (sum over each support's points)
         for s in self.supports:
-            idx = [i for i, c in enumerate(self.contacts) if c.support == s]
             P = np.zeros((3, 3 * npt))
-            for i in idx:
+            for i in self._support_rows[s]:
                 P[:, 3 * i: 3 * i + 3] = np.eye(3)
             fr = np.asarray(self.ref.support_forces.get(s, np.zeros(3)), float)
             add(P / self.weight, fr / self.weight, w.contact, fs)
@@ -604,12 +707,13 @@ class WholeBodyController:
         Minv = np.linalg.inv(M)
         zeta = k.damping_ratio
 
-        def pd(J: np.ndarray, err: np.ndarray, hz: float) -> np.ndarray:
+        def pd(J: np.ndarray, err: np.ndarray, hz: float, vref: np.ndarray | None = None) -> np.ndarray:
             L = np.linalg.inv(J @ Minv @ J.T + 1e-9 * np.eye(len(J)))
             wn = 2 * math.pi * hz
-            return L @ (wn * wn * err - 2 * zeta * wn * (J @ d.qvel))
+            dv = -(J @ d.qvel) if vref is None else vref - J @ d.qvel
+            return L @ (wn * wn * err + 2 * zeta * wn * dv)
 
-        z_d.append(pd(Jcom, self.ref.com - com, k.com_hz))
+        z_d.append(pd(Jcom, self.ref.com - com, k.com_hz, ref.com_velocity))
         z_w.append(np.full(3, w.com))
         Rth = d.xmat[self.thorax].reshape(3, 3)
         z_d.append(pd(Jth, rotation_error(self.ref.thorax_rotation, Rth), k.thorax_hz))
@@ -622,9 +726,9 @@ class WholeBodyController:
             p = d.site_xpos[e.site]
             if e.rotation is not None:
                 err = np.concatenate([e.position - p, rotation_error(e.rotation, d.site_xmat[e.site].reshape(3, 3))])
-                z_d.append(pd(J6, err, k.ee_hz))
+                z_d.append(pd(J6, err, k.ee_hz, np.concatenate([e.velocity, e.angular_velocity])))
             else:
-                z_d.append(np.concatenate([pd(J6[:3], e.position - p, k.ee_hz), np.zeros(3)]))
+                z_d.append(np.concatenate([pd(J6[:3], e.position - p, k.ee_hz, e.velocity), np.zeros(3)]))
             z_w.append(np.full(6, w.hand))
             Jfb.append(J6)
         z_d.append(np.zeros(3 * npt))
@@ -647,7 +751,8 @@ class WholeBodyController:
         # effective joint inertia 1 / (M^-1)_jj: the inertia a joint torque meets with the rest free
         Mjj = 1.0 / np.diag(Minv)[a]
         wp = 2 * math.pi * k.posture_hz
-        tau_post = Mjj * (wp * wp * (qref - q) - 2 * k.damping_ratio * wp * d.qvel[a])
+        dq_err = -d.qvel[a] if ref.joint_velocity is None else np.asarray(ref.joint_velocity, float) - d.qvel[a]
+        tau_post = Mjj * (wp * wp * (qref - q) + 2 * k.damping_ratio * wp * dq_err)
         tau_fb = (B @ z)[a] + tau_post
         tau = np.clip(tau_ff + tau_fb, self.tau_lo, self.tau_hi)
         return ControlStep(tau=tau, tau_ff=tau_ff, tau_fb=tau_fb, qdd=qdd, forces=f.reshape(npt, 3),
