@@ -1,4 +1,13 @@
-"""dhm_posture: supported-posture prediction for digital human models in CAD workstations."""
+"""dhm_posture: supported-posture prediction for digital human models in CAD workstations.
+
+The names below are imported on first use (PEP 562), so that ``import dhm_posture`` and the
+command line stay quick (CasADi, SciPy and trimesh load only when a solver or mesh is needed).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from dhm_posture.errors import (
     AnthropometryError,
@@ -10,20 +19,29 @@ from dhm_posture.errors import (
     UnknownSegment,
     UnknownSite,
 )
-from dhm_posture.model import Anthropometry, HumanModel, Posture
-from dhm_posture.solve import (
-    PosturePredictor,
-    PostureResult,
-    SolverOptions,
-    Stance,
-    SupportContact,
-    Target,
-    Task,
-    TaskDefinitionError,
-    predict_posture,
-)
+
+if TYPE_CHECKING:
+    from dhm_posture.model import Anthropometry, HumanModel, Posture
+    from dhm_posture.solve import (
+        PosturePredictor,
+        PostureResult,
+        SolverOptions,
+        Stance,
+        SupportContact,
+        Target,
+        Task,
+        TaskDefinitionError,
+        predict_posture,
+    )
 
 __version__ = "0.1.0"
+
+#: public name -> the module it is imported from on first use
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(("Anthropometry", "HumanModel", "Posture"), "dhm_posture.model"),
+    **dict.fromkeys(("PosturePredictor", "PostureResult", "SolverOptions", "Stance", "SupportContact", "Target",
+                     "Task", "TaskDefinitionError", "predict_posture"), "dhm_posture.solve"),
+}
 
 __all__ = [
     "Anthropometry",
@@ -48,3 +66,16 @@ __all__ = [
     "__version__",
     "predict_posture",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'dhm_posture' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

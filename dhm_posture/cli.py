@@ -8,27 +8,37 @@ from __future__ import annotations
 
 import argparse
 import sys
+from types import ModuleType
 
-from dhm_posture.commands import load_commands
+from dhm_posture.commands import load_command, load_commands
 from dhm_posture.errors import DhmPostureError
 
 __all__ = ["build_parser", "main"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``dhm-posture``."""
+def build_parser(commands: list[ModuleType] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of ``dhm-posture`` (with ``commands``: only those sub-commands;
+    default: every registered one)."""
     parser = argparse.ArgumentParser(prog="dhm-posture", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for mod in load_commands():
+    for mod in load_commands() if commands is None else commands:
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.__doc__)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser
 
 
+def _parser_for(argv: list[str]) -> argparse.ArgumentParser:
+    """The parser with only the command named by ``argv[0]`` (quick start: the other commands'
+    modules are not imported); the full parser for ``--help``, a typo or no command."""
+    mod = load_command(argv[0]) if argv and not argv[0].startswith("-") else None
+    return build_parser([mod] if mod is not None else None)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status (non-zero only for errors)."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _parser_for(argv).parse_args(argv)
     try:
         return int(args._run(args))
     except DhmPostureError as exc:

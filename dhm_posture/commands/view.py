@@ -5,6 +5,10 @@ progress is shown in the panel) or a results folder written by ``dhm-posture sol
 ``--scenario`` to see the workstation meshes and to use the what-if controls; the verdicts and
 time series of ``dhm-posture validate --series`` are shown and played back). The server runs
 until Ctrl-C. A busy port is an error (exit status 2).
+
+A results folder opens quickly: the server is started and the alternatives are listed (read
+from the JSON files) before the solver stack (CasADi, SciPy, trimesh, coal) is imported; the
+scene, the table and the what-if controls follow while the browser loads viser's client.
 """
 
 from __future__ import annotations
@@ -13,8 +17,7 @@ import argparse
 import threading
 import time
 from pathlib import Path
-
-from dhm_posture.scenario import load_scenario
+from typing import Any
 
 NAME = "view"
 HELP = "inspect alternative postures of a scenario or a results folder in the browser"
@@ -35,7 +38,50 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) -> int:
-    from dhm_posture.viewer import PostureViewer, ViewerError, load_results, load_validation
+    from dhm_posture.viewer._server import ViewerError, open_server, read_preview
+
+    src: Path = args.source
+    if src.is_dir():
+        preview = read_preview(src)
+    elif src.is_file():
+        if args.scenario is not None:
+            raise ViewerError(f"--scenario is only for a results folder; {src} is already a scenario file")
+        preview = None
+    else:
+        raise ViewerError(f"{src} is neither a scenario file nor a results folder")
+    env_map = bool(getattr(args, "environment_map", False))
+    server = _load = None
+    if preview is not None:   # quick start: serve and list the alternatives first, then load
+        server = open_server(args.port, args.host, environment_map=env_map)
+        preview.show(server)
+    else:
+        _load = _build(args, None, None, env_map)   # errors (bad folder, bad scenario) before serving
+    viewer = None
+    try:   # the announcement inside: a Ctrl-C right after it still stops cleanly
+        if server is not None:
+            print(f"viewer on http://{args.host}:{int(server.get_port())} (Ctrl-C to stop)", flush=True)
+            viewer = _build(args, server, preview, env_map)
+        else:
+            viewer = _load
+            viewer.start(args.port, host=args.host)
+            print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
+        while stop_event is None or not stop_event.is_set():
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        print("stopping the viewer", flush=True)
+    finally:
+        if viewer is not None:
+            viewer.stop()
+        elif server is not None:
+            server.stop()
+    return 0
+
+
+def _build(args: argparse.Namespace, server: Any, preview: Any, env_map: bool) -> Any:
+    """The :class:`~dhm_posture.viewer.PostureViewer` of ``args.source`` (attached to ``server``
+    when given, else not started)."""
+    from dhm_posture.scenario import load_scenario
+    from dhm_posture.viewer import PostureViewer, load_results, load_validation
 
     src: Path = args.source
     scenario_file = args.scenario
@@ -45,23 +91,9 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
     if src.is_dir():
         alternatives = load_results(src)
         validation, series = load_validation(src)
-    elif src.is_file():
-        if scenario_file is not None:
-            raise ViewerError(f"--scenario is only for a results folder; {src} is already a scenario file")
-        scenario_file = src
     else:
-        raise ViewerError(f"{src} is neither a scenario file nor a results folder")
+        scenario_file = src
     built = load_scenario(scenario_file).build(args.variant) if scenario_file is not None else None
-    viewer = PostureViewer(alternatives, scenario=built, output_dir=args.out,
-                           environment_map=bool(getattr(args, "environment_map", False)),
+    viewer = PostureViewer(alternatives, scenario=built, output_dir=args.out, environment_map=env_map,
                            validation=validation, series=series)
-    viewer.start(args.port, host=args.host)
-    try:   # the announcement inside: a Ctrl-C right after it still stops cleanly
-        print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
-        while stop_event is None or not stop_event.is_set():
-            time.sleep(0.2)
-    except KeyboardInterrupt:
-        print("stopping the viewer", flush=True)
-    finally:
-        viewer.stop()
-    return 0
+    return viewer if server is None else viewer.attach(server, preview)

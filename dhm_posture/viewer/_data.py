@@ -12,18 +12,14 @@ import numpy as np
 
 from dhm_posture.environment.alternatives import Alternative
 from dhm_posture.environment.meshes import Environment, EnvironmentObject
-from dhm_posture.errors import DhmPostureError
 from dhm_posture.model.human import HumanModel
 from dhm_posture.scenario import BuiltScenario
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.solve.task import Target, Task
+from dhm_posture.viewer._server import ViewerError, label_text
 
 __all__ = ["ValidationSeries", "ViewerError", "WhatIf", "alternative_label", "apply_what_if", "load_results",
            "load_validation"]
-
-
-class ViewerError(DhmPostureError, ValueError):
-    """The viewer cannot start or cannot read its input; the message says what to fix."""
 
 
 _RESULT_FIELDS = {f.name for f in fields(PostureResult)}
@@ -125,11 +121,7 @@ def load_validation(folder: str | Path) -> tuple[dict[str, dict[str, Any]], dict
 
 def alternative_label(a: Alternative) -> str:
     """Dropdown label: id, supports used and lambda_overall (e.g. ``p2: l_sole@box/plane1#0 (λ=0.438)``)."""
-    lam = a.result.lambda_overall
-    lam_s = f"{lam:.3f}" if lam is not None and math.isfinite(lam) else "-"
-    sup = ", ".join(a.supports) or "no support"
-    flag = "" if a.result.feasible else " [infeasible]"
-    return f"{a.id}: {sup} (λ={lam_s}){flag}"
+    return label_text(a.id, list(a.supports), a.result.lambda_overall, a.result.feasible)
 
 
 @dataclass(frozen=True)

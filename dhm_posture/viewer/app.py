@@ -24,7 +24,6 @@ Scene tree (node names, all world frame [m]):
 from __future__ import annotations
 
 import math
-import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -48,6 +47,7 @@ from dhm_posture.scenario import BuiltScenario
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.viewer._data import ValidationSeries, ViewerError, WhatIf, alternative_label, apply_what_if
 from dhm_posture.viewer._geometry import arrow_mesh, capsule_mesh_local, closed_polyline, rotation_to_wxyz
+from dhm_posture.viewer._server import ResultsPreview, open_server
 
 __all__ = ["ARROW_M_PER_N", "PostureViewer", "SolveFunction"]
 
@@ -203,32 +203,33 @@ class PostureViewer:
         """
         if self._server is not None:
             raise ViewerError("the viewer is already started; stop() it first")
-        if not (isinstance(port, int) and 0 < port < 65536):
-            raise ViewerError(f"port={port!r} must be an integer in 1..65535")
-        _check_port_free(host, port)
-        import viser
+        return self.attach(open_server(port, host, environment_map=self.environment_map))
 
-        server = viser.ViserServer(host=host, port=port, verbose=False)
-        if int(server.get_port()) != port:  # viser moves to the next free port by itself
-            server.stop()
-            raise ViewerError(f"port {port} on {host} is busy; close the program using it or pass another --port")
+    def attach(self, server: Any, preview: ResultsPreview | None = None) -> PostureViewer:
+        """Build the scene and the panel on an already started viser ``server`` (see
+        :func:`~dhm_posture.viewer._server.open_server`); the viewer owns it from now on and
+        stops it in :meth:`stop`. With ``preview`` (shown on ``server`` while the viewer loaded),
+        its status line and dropdown are taken over, and an alternative picked in the meantime
+        stays selected.
+
+        Raises:
+            ViewerError: the viewer is already started.
+        """
+        if self._server is not None:
+            raise ViewerError("the viewer is already started; stop() it first")
         self._server = server
         self._stop = False
-        server.scene.set_up_direction("+z")
-        # no shadow maps: they cost the most in software WebGL (headless browsers, remote desktops)
-        server.scene.configure_default_lights(cast_shadow=False)
-        if not self.environment_map:
-            # the image-based lighting costs seconds of shader work in software WebGL
-            server.scene.configure_environment_map(None)
-            server.scene.add_light_hemisphere("/light/hemisphere", intensity=1.5)
-        # a view from the manikin's right side, a little behind it (it faces +x)
-        server.initial_camera.position = (-0.4, -2.6, 1.7)
-        server.initial_camera.look_at = (0.45, 0.0, 0.75)
-        server.initial_camera.up = (0.0, 0.0, 1.0)
+        picked = None
+        if preview is not None and preview.dropdown is not None:
+            self._gui["status"], self._gui["dropdown"] = preview.status, preview.dropdown
+            picked = str(preview.dropdown.value).split(":", 1)[0]
         self._build_gui()
         self._build_static_scene()
         if self._alternatives:
-            self.select(self._pick_default())
+            ids = {a.id for a in self._alternatives}
+            self.select(picked if picked in ids else self._pick_default())
+        if preview is not None and preview.status is not None:
+            self._set_status("")
         self._worker = threading.Thread(target=self._work, name="dhm-posture-viewer-solver", daemon=True)
         self._worker.start()
         if not self._alternatives and self.scenario is not None:
@@ -495,8 +496,13 @@ class PostureViewer:
     def _build_gui(self) -> None:
         gui = self._server.gui
         g = self._gui
-        g["status"] = gui.add_markdown("")
-        g["dropdown"] = dd = gui.add_dropdown("Alternative", self._labels())
+        if "status" not in g:
+            g["status"] = gui.add_markdown("")
+        if "dropdown" in g:   # taken over from the quick-start preview
+            dd = g["dropdown"]
+            self._refresh_dropdown()
+        else:
+            g["dropdown"] = dd = gui.add_dropdown("Alternative", self._labels())
 
         @dd.on_update
         def _(_: Any) -> None:
@@ -854,20 +860,6 @@ def _layer_of(name: str) -> str | None:
         if name.startswith(prefix):
             return layer
     return None
-
-
-def _check_port_free(host: str, port: int) -> None:
-    """Raise :class:`ViewerError` when ``host:port`` cannot be bound."""
-    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    # as the server binds: a port in TIME_WAIT (a viewer just stopped) is free, a listening one is not
-    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    try:
-        s.bind((host, port))
-    except OSError as exc:
-        raise ViewerError(f"port {port} on {host} is busy ({exc.strerror}); close the program using it or "
-                          f"pass another --port") from None
-    finally:
-        s.close()
 
 
 def replace_alternatives(viewer: PostureViewer, postures: PostureSet) -> None:
