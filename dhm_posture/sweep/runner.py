@@ -1,0 +1,307 @@
+"""Running a sweep: a local process pool (default) or a Dask cluster, with resume and progress.
+
+:func:`run_sweep` generates the cases, opens (or resumes) the run directory, drops stored cases
+whose posture file is corrupt, and sends the remaining cases to
+
+* a local :class:`concurrent.futures.ProcessPoolExecutor` (``workers`` processes, default all
+  cores; ``spawn`` start method, so workers start clean whatever the caller's threads), or
+* Dask: ``dask="tcp://HOST:PORT"`` connects to a running scheduler (its workers must see the
+  scenario and mesh files under the same paths), ``dask="local"`` / ``"local:N"`` starts a
+  :class:`dask.distributed.LocalCluster` of N single-threaded worker processes.
+
+Both call :func:`dhm_posture.sweep.worker.run_case`; each worker process keeps its manikins with
+their built CasADi problems, so a problem structure is built once per worker. Cases are sent in
+order of manikin (then case order) so that consecutive cases in a worker share its problems.
+Results come back to this process, which alone writes the store, one case at a time as it
+finishes. The stored results do not depend on the runner, the number of workers or the order.
+
+A worker process that dies (a crash in native code) breaks the local pool: the pool is started
+again and the cases in flight are sent again; a case in flight during :data:`MAX_CRASHES` crashes is
+recorded as an error. Dask re-runs the tasks of a lost worker itself.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from dhm_posture.errors import DhmPostureError
+from dhm_posture.sweep.cases import Case, case_scenario, generate_cases, manikin_key
+from dhm_posture.sweep.spec import SweepError, SweepSpec
+from dhm_posture.sweep.store import SweepStore, atomic_write
+from dhm_posture.sweep.worker import CaseOutcome, CasePayload, run_case
+
+__all__ = ["MAX_CRASHES", "SweepSummary", "payloads", "prepare_run", "run_sweep"]
+
+#: a case in flight during this many worker crashes is recorded as an error
+MAX_CRASHES = 3
+
+
+@dataclass
+class SweepSummary:
+    """What a :func:`run_sweep` call did.
+
+    Attributes:
+        run_dir: the run directory.
+        n_cases: cases of the spec.
+        n_skipped: cases already stored when the run started (not solved again).
+        n_rerun: stored cases dropped because their posture file was missing or corrupt.
+        n_solved: cases solved by this call.
+        status: stored cases per status, after the run.
+        wall_time_s: wall time of the solving part [s].
+        runner: ``"local:N"``, ``"dask:local:N"`` or ``"dask:tcp://..."``.
+    """
+
+    run_dir: Path
+    n_cases: int
+    n_skipped: int = 0
+    n_rerun: int = 0
+    n_solved: int = 0
+    status: dict[str, int] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+    runner: str = ""
+
+    @property
+    def cases_per_s(self) -> float:
+        """Cases solved per second of wall time."""
+        return self.n_solved / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:   # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def payloads(spec: SweepSpec, cases: list[Case]) -> list[CasePayload]:
+    """The worker payloads of ``cases`` (in the order given)."""
+    base_dir = str(spec.scenario.base_dir.resolve())
+    out = []
+    for c in cases:
+        data = case_scenario(spec, c)
+        out.append(CasePayload(c.id, c.index, c.key, dict(c.values), data, base_dir, manikin_key(data)))
+    return out
+
+
+def prepare_run(spec: SweepSpec, out_dir: str | Path, *, spec_text: str | None = None) -> tuple[Path, SweepStore]:
+    """Create (or reopen) the run directory ``out_dir/<spec.run_name()>`` and its store.
+
+    Args:
+        spec: the spec.
+        out_dir: parent folder of run directories.
+        spec_text: the spec file's text, copied to ``spec.yaml`` (default: the source file's, if any).
+
+    Returns:
+        ``(run_dir, store)``.
+    """
+    import json
+
+    run_dir = Path(out_dir) / spec.run_name()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    store = SweepStore(run_dir, spec)
+    if not (run_dir / "spec.json").exists():
+        atomic_write(run_dir / "spec.json", (json.dumps(spec.canonical(), indent=1, sort_keys=True) + "\n").encode())
+    if not (run_dir / "spec.yaml").exists():
+        src = Path(spec.source)
+        if spec_text is not None:
+            atomic_write(run_dir / "spec.yaml", spec_text.encode())
+        elif src.is_file():
+            shutil.copyfile(src, run_dir / "spec.yaml")
+    return run_dir, store
+
+
+def _local(todo: list[CasePayload], workers: int, on_done: Callable[[CaseOutcome], None]) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    queue: Iterator[CasePayload] = iter(todo)
+    retry: list[CasePayload] = []
+    crashes: Counter[str] = Counter()
+    while True:
+        pending: dict[Future[CaseOutcome], CasePayload] = {}
+        broken = False
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+            _fill(ex, pending, retry, queue, 2 * workers)
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    p = pending.pop(fut)
+                    try:
+                        out = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        crashes[p.case_id] += 1
+                        if crashes[p.case_id] >= MAX_CRASHES:
+                            on_done(_crashed(p, crashes[p.case_id]))
+                        else:
+                            retry.append(p)
+                        continue
+                    on_done(out)
+                if broken:
+                    for fut, p in list(pending.items()):
+                        crashes[p.case_id] += 1
+                        retry.append(p)
+                    pending.clear()
+                    break
+                _fill(ex, pending, retry, queue, 2 * workers)
+        if not broken:
+            return
+        retry.sort(key=lambda p: p.index)
+
+
+def _fill(ex: ProcessPoolExecutor, pending: dict[Future[CaseOutcome], CasePayload], retry: list[CasePayload],
+          queue: Iterator[CasePayload], limit: int) -> None:
+    """Submit cases (retries first) until ``limit`` are in flight."""
+    while len(pending) < limit:
+        p = retry.pop(0) if retry else next(queue, None)
+        if p is None:
+            return
+        pending[ex.submit(run_case, p)] = p
+
+
+def _crashed(p: CasePayload, n: int) -> CaseOutcome:
+    return CaseOutcome(p.case_id, p.index, p.key, dict(p.values), status="error", reason_code="WorkerCrash",
+                       reason=f"the worker process died {n} times while this case was being solved")
+
+
+def _dask(todo: list[CasePayload], address: str, on_done: Callable[[CaseOutcome], None], run_key: str) -> str:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed  # optional, heavy
+    except ImportError:
+        raise DhmPostureError("--dask needs dask.distributed: pip install 'dask[distributed]'") from None
+    import logging
+
+    cluster = None
+    if address == "local" or address.startswith("local:"):
+        n_text = address.partition(":")[2]
+        try:
+            n = int(n_text) if n_text else default_workers()
+        except ValueError:
+            raise SweepError("--dask", [("", f"{address!r}: write local or local:N with N a number of workers")]) \
+                from None
+        if n < 1:
+            raise SweepError("--dask", [("", f"{address!r}: N must be >= 1")])
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        label = f"dask:local:{n}"
+    elif address.startswith(("tcp://", "tls://", "ws://", "wss://", "inproc://")):
+        label = f"dask:{address}"
+    else:
+        raise SweepError("--dask", [("", (f"{address!r}: give a scheduler address tcp://HOST:PORT, or local / "
+                                          "local:N to start a local cluster"))])
+    try:
+        client = Client(cluster if cluster is not None else address, timeout=30)
+    except OSError as exc:
+        if cluster is not None:
+            cluster.close()
+        raise SweepError("--dask", [("", f"cannot connect to the Dask scheduler at {address}: {exc}")]) from None
+    try:
+        keys = [f"dhm-sweep-{run_key}-{p.case_id}" for p in todo]
+        futs = client.map(run_case, todo, key=keys, pure=False)
+        by_key = {k: p for k, p in zip(keys, todo, strict=True)}
+        for fut in as_completed(futs):
+            p = by_key[fut.key]
+            try:
+                out = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a lost task (KilledWorker...) is recorded, the sweep goes on
+                out = CaseOutcome(p.case_id, p.index, p.key, dict(p.values), status="error",
+                                  reason_code=type(exc).__name__, reason=f"{type(exc).__name__}: {exc}"[:2000])
+            on_done(out)
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return label
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | Path = "results/sweeps", *, workers: int | None = None,
+              dask: str | None = None, progress: bool = True, retry_errors: bool = False,
+              stream: TextIO | None = None, spec_text: str | None = None) -> SweepSummary:
+    """Run (or resume) a sweep.
+
+    Args:
+        spec: the validated spec (:func:`~dhm_posture.sweep.spec.load_sweep`).
+        out_dir: parent folder of the run directory ``<spec name>-<hash12>``.
+        workers: local worker processes (default: all cores); ignored with ``dask``.
+        dask: a Dask scheduler address ``tcp://HOST:PORT``, or ``local`` / ``local:N`` to start a
+            local cluster of N workers.
+        progress: draw a tqdm progress bar (rate, ETA) on ``stream``.
+        retry_errors: solve again the stored cases whose status is ``error``.
+        stream: where the progress bar goes (default stderr).
+        spec_text: the spec's text for ``spec.yaml`` (default: copied from the spec file).
+
+    Returns:
+        A :class:`SweepSummary`. Cases that fail or are infeasible are stored with their reason.
+
+    Raises:
+        SweepError: bad ``workers`` or ``dask``, or a run directory of another spec.
+    """
+    from tqdm import tqdm
+
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise SweepError("--workers", [("", f"workers={workers!r} must be an integer >= 1")])
+    n_workers = workers or default_workers()
+    cases = generate_cases(spec)
+    run_dir, store = prepare_run(spec, out_dir, spec_text=spec_text)
+    try:
+        rerun = store.verify(cases)
+        keep = ("feasible", "infeasible") if retry_errors else ("feasible", "infeasible", "error")
+        done = store.finished(keep)
+        todo_cases = [c for c in cases if c.id not in done]
+        todo = payloads(spec, todo_cases)
+        # cases of one manikin one after the other: a worker reuses that manikin's built problems
+        todo.sort(key=lambda p: (tuple((x is None, x) for x in p.manikin_key), p.index))
+        summary = SweepSummary(run_dir, len(cases), n_skipped=len(done), n_rerun=len(rerun))
+        counts = Counter(r for r in _statuses(store) if r in keep)
+        bar = tqdm(total=len(cases), initial=len(done), unit="case", desc=spec.name, file=stream or sys.stderr,
+                   disable=not progress, dynamic_ncols=True, smoothing=0.1)
+        bar.set_postfix(_postfix(counts), refresh=False)
+
+        def on_done(out: CaseOutcome) -> None:
+            if out.case_id in done:   # a stale duplicate cannot happen; guard anyway
+                return
+            store.write(out)
+            done.add(out.case_id)
+            counts[out.status] += 1
+            summary.n_solved += 1
+            bar.update(1)
+            bar.set_postfix(_postfix(counts), refresh=False)
+
+        t0 = time.perf_counter()
+        try:
+            if not todo:
+                summary.runner = "none"
+            elif dask is not None:
+                summary.runner = _dask(todo, dask, on_done, spec.canonical_hash()[:12])
+            else:
+                _local(todo, min(n_workers, len(todo)), on_done)
+                summary.runner = f"local:{n_workers}"
+        finally:
+            summary.wall_time_s = time.perf_counter() - t0
+            bar.close()
+        summary.status = dict(Counter(_statuses(store)))
+        store.export_csv()
+        store.export_parquet()
+    finally:
+        store.close()
+    return summary
+
+
+def _statuses(store: SweepStore) -> list[str]:
+    return [r[0] for r in store.conn.execute("SELECT status FROM cases").fetchall()]
+
+
+def _postfix(counts: Counter[str]) -> dict[str, Any]:
+    return {"ok": counts.get("feasible", 0), "infeasible": counts.get("infeasible", 0),
+            "error": counts.get("error", 0)}
