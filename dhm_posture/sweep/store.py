@@ -41,7 +41,7 @@ from dhm_posture.sweep.cases import Case
 from dhm_posture.sweep.spec import SweepError, SweepSpec, manikin_label
 from dhm_posture.sweep.worker import CaseOutcome
 
-__all__ = ["COMPARED_COLUMNS", "DB_NAME", "SweepStore", "atomic_write", "factor_cell"]
+__all__ = ["COMPARED_COLUMNS", "DB_NAME", "SweepStore", "atomic_write", "factor_cell", "read_run"]
 
 DB_NAME = "sweep.sqlite"
 #: version of the database layout
@@ -275,3 +275,38 @@ class SweepStore:
         pq.write_table(pa.table(cols), tmp)
         os.replace(tmp, p)
         return p
+
+
+def read_run(run_dir: str | Path) -> tuple[dict[str, str], list[dict[str, Any]]]:
+    """The ``meta`` table and the rows of a run directory's database, without its spec.
+
+    Args:
+        run_dir: a run directory (holding ``sweep.sqlite``).
+
+    Returns:
+        ``(meta, rows)``, rows in case order with JSON columns decoded.
+
+    Raises:
+        SweepError: no database there, or not a sweep database.
+    """
+    p = Path(run_dir) / DB_NAME
+    if not p.is_file():
+        raise SweepError(run_dir, [("", (f"no {DB_NAME} here; give the run directory a sweep wrote "
+                                         "(<out>/<name>-<hash>)"))])
+    conn = sqlite3.connect(f"file:{p}?mode=ro", uri=True, timeout=60.0)
+    try:
+        try:
+            meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+            cur = conn.execute("SELECT * FROM cases ORDER BY idx")
+        except sqlite3.DatabaseError as exc:
+            raise SweepError(p, [("", f"not a sweep database: {exc}")]) from None
+        names = [d[0] for d in cur.description]
+        rows = []
+        for r in cur.fetchall():
+            d = dict(zip(names, r, strict=True))
+            for k in ("factors", "supports", "lambda_joint"):
+                d[k] = json.loads(d[k]) if d[k] is not None else None
+            rows.append(d)
+    finally:
+        conn.close()
+    return meta, rows
