@@ -296,9 +296,10 @@ def _sole_box(model: HumanModel, foot: str) -> tuple[tuple[float, float], float,
 
 
 def _build_model(model: HumanModel, env: Environment | None, supports: list[dict[str, Any]], *,
-                 physics_dt: float, floor_mu: float) -> tuple[Any, Any]:
+                 physics_dt: float, floor_mu: float, exclude_world: tuple[str, ...] = ()) -> tuple[Any, Any]:
     """The MuJoCo model of the validation: :func:`build_mujoco`'s, plus a sole box on each foot and
-    the hand capsules of palm/grip supports thinned to their site (see the module docstring)."""
+    the hand capsules of palm/grip supports thinned to their site (see the module docstring);
+    the segments in ``exclude_world`` do not collide with the world (environment and floor)."""
     import mujoco
 
     from dhm_posture.dynamics.mjcf import BODY_CONAFFINITY, BODY_CONTYPE, to_mjcf
@@ -335,6 +336,9 @@ def _build_model(model: HumanModel, env: Environment | None, supports: list[dict
         if parent is not None and st.segment.endswith("_hand"):
             ex = spec.add_exclude()
             ex.bodyname1, ex.bodyname2 = parent, "world"
+    for seg_name in exclude_world:
+        ex = spec.add_exclude()
+        ex.bodyname1, ex.bodyname2 = seg_name, "world"
     mjm = spec.compile()
     # the added geoms change no body, joint, site or actuator id: the index stays valid
     if (mjm.nq, mjm.nv, mjm.nu, mjm.nbody, mjm.nsite) != (base.nq, base.nv, base.nu, base.nbody, base.nsite):

@@ -1,0 +1,735 @@
+"""A full task cycle in MuJoCo: the insert-fitting state machine from standing (De Magistris et al.,
+sec. 3.3-3.7, sec. 4).
+
+:func:`simulate_task` builds the manikin and the workstation of a scenario in MuJoCo, starts at
+rest in the static solver's standing posture, and runs a :class:`~dhm_posture.dynamics.fsm.TaskMachine`
+(Idle, Reach with a via point over the table edge, Grasp, Position, Push with the force ramp,
+Release, Idle back home) under the :class:`~dhm_posture.dynamics.controller.WholeBodyController`
+at 100 Hz (physics 500 Hz by default).
+
+References (what the controller tracks each control step):
+
+* the hand: the machine's minimum-jerk pose, velocity and acceleration (Todorov's via-point
+  velocities, :mod:`~dhm_posture.dynamics.trajectory`), and during the push its force ramp as the
+  feedforward wrench;
+* the joint posture (sec. 3.3 item 3; the paper holds one reference posture, we move it, since
+  an arms-down posture fights every reach): static postures of the solver at the key poses --
+  standing (no task), the reach's via point, the pick, the insertion point without and with the
+  push force -- joined by minimum-jerk segments with the hand's passage times; during the push it
+  follows the force ramp from the no-force to the force posture. The pelvis pose, the COM, the
+  thorax and head orientations, the reference torques (gravity-compensation objective) and the
+  sole forces are those of the same blend; velocities and accelerations by central differences on
+  the control grid;
+* contacts: both soles (four corners of each sole box) throughout. The push is not a contact of
+  the controller: the force the hand exerts on the insert is known (the scenario's task force), so
+  the environment's reaction is applied to the palm as an external force (``xfrc_applied``, the
+  ramped force, every physics step) and the controller uses it as its feedforward wrench (B.12).
+  For the same reason the pushing arm (hand and forearm) does not collide with the workstation
+  (its capsule would otherwise hit the insert and the support it pushes on, a second reaction).
+
+Judgement (:class:`SimulationResult`): the cycle is *completed* when every state of the machine
+was entered, the palm stayed within ``hand_tolerance_m`` of the insertion point while the push
+force was above half its peak, the manikin did not fall (pelvis/COM drop below
+``fall_drop_m``) and the state stayed finite. Peak torques and capacity ratios are taken after
+``settle_s`` (the contact settling of the first steps). The OCRA index of the working limb is
+computed from the simulated cycle (:func:`~dhm_posture.assess.ocra.ocra_from_time_series`: Po_M
+from the joint angles, Fo_M from the simulated torques as % of strength), with the cycle time of
+the machine and, as in the paper's Table 3, its net duration D and multipliers Du_M, Rc_M, Ad_M
+(``assess/data/seed000_insert_fitting.toml``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from dhm_posture.dynamics.controller import (
+    ControllerGains,
+    ControllerWeights,
+    ControlReference,
+    EndEffectorTarget,
+    WholeBodyController,
+)
+from dhm_posture.dynamics.fsm import (
+    TECHNICAL_ACTIONS,
+    TaskMachine,
+    one_hand_insert_fitting,
+    two_hand_insert_fitting,
+)
+from dhm_posture.dynamics.trajectory import MinJerkTrajectory
+from dhm_posture.dynamics.validate import (
+    DEFAULT_FLOOR_MU,
+    _build_model,
+    _contact_points,
+    _frame,
+    _q,
+    _supports,
+)
+from dhm_posture.errors import DhmPostureError
+from dhm_posture.solve.result import PostureResult, json_safe
+
+if TYPE_CHECKING:
+    from dhm_posture.scenario import BuiltScenario
+
+__all__ = ["MACHINES", "SimulationError", "SimulationResult", "seed000_reference", "simulate_task"]
+
+#: task state machines :func:`simulate_task` knows
+MACHINES = ("one_hand", "two_hand", "hand_tool")
+
+
+class SimulationError(DhmPostureError, ValueError):
+    """Bad input to :func:`simulate_task` (the message names the field and the fix)."""
+
+
+def seed000_reference() -> dict[str, Any]:
+    """The numbers of De Magistris et al. (seed 000) used here (``assess/data/seed000_insert_fitting.toml``)."""
+    from dhm_posture.assess._data import load_table
+
+    return load_table("seed000_insert_fitting")
+
+
+@dataclass
+class SimulationResult:
+    """Outcome of :func:`simulate_task`; plain data (JSON via :meth:`to_json`, NaN as ``null``).
+
+    Attributes:
+        scenario, variant, machine: what was simulated.
+        completed: the cycle completed (see the module docstring); reason: the failed checks.
+        states_reached: names of the states entered by the working limb, in order.
+        duration_s: simulated time [s]; control_dt_s, physics_dt_s: steps [s].
+        limb: the working (pushing) limb, ``"r"``.
+        push_force_n: peak push force exerted by the hand on the workstation [N] (world).
+        push_hand_error_m: largest palm distance from the insertion point while the push force
+            was above half its peak [m].
+        max_hand_error_m: largest palm distance from its reference over the cycle [m].
+        pelvis_drop_m: largest drop of the pelvis / COM from the start [m]; fell: above the limit.
+        com_drift_m: largest horizontal COM displacement from the start [m].
+        peak_elbow_flexion_torque_nm: largest |torque| of the working elbow's flexion DOF [N m];
+            its largest flexing (positive) value is ``peak_torques_signed[...]["max"]``.
+        wrist_torques: per wrist DOF: ``max_nm`` (largest positive), ``min_nm`` (most negative),
+            ``capacity_pos_nm``/``capacity_neg_nm`` (the model's strength) and ``capacity_ratio``.
+        peak_torques: largest |torque| per DOF [N m]; peak_capacity_ratio: largest torque /
+            capacity over every DOF [-]; capacity_ratio: per DOF.
+        relaxed_steps: control steps whose feedforward QP was relaxed.
+        controller_step_s: median wall time of a control step [s]; wall_time_s: of the simulation
+            loop [s]; real_time_factor: simulated / wall time of the loop [-].
+        ocra: the OCRA result of the working limb (:class:`~dhm_posture.assess.ocra.OcraResult` as a dict).
+        keyframes: per key posture its static solver status.
+        dof_names: order of the joint series.
+        t: times [s]; state: the working limb's state per step; joint_angles [rad], torques [N m]
+            (applied), com [m]: (steps x n) series; contact_forces: per sole, (steps x 3) [N]
+            measured in MuJoCo, plus ``other`` (every other body-world contact, summed);
+            hand_position, hand_reference: working palm (steps x 3) [m]; hand_error_m: their
+            distance [m]; push_force: the applied push force (steps x 3) [N].
+    """
+
+    scenario: str
+    variant: str | None
+    machine: str
+    completed: bool
+    reason: str
+    states_reached: list[str]
+    duration_s: float
+    control_dt_s: float
+    physics_dt_s: float
+    limb: str
+    push_force_n: list[float]
+    push_hand_error_m: float
+    max_hand_error_m: float
+    pelvis_drop_m: float
+    fell: bool
+    com_drift_m: float
+    peak_elbow_flexion_torque_nm: float
+    wrist_torques: dict[str, dict[str, float]]
+    peak_torques: dict[str, float]
+    peak_capacity_ratio: float
+    capacity_ratio: dict[str, float]
+    relaxed_steps: int
+    controller_step_s: float
+    wall_time_s: float
+    real_time_factor: float
+    ocra: dict[str, Any]
+    keyframes: dict[str, str]
+    dof_names: list[str] = field(default_factory=list)
+    t: list[float] = field(default_factory=list)
+    state: list[str] = field(default_factory=list)
+    joint_angles: list[list[float]] = field(default_factory=list)
+    torques: list[list[float]] = field(default_factory=list)
+    com: list[list[float]] = field(default_factory=list)
+    contact_forces: dict[str, list[list[float]]] = field(default_factory=dict)
+    hand_position: list[list[float]] = field(default_factory=list)
+    hand_reference: list[list[float]] = field(default_factory=list)
+    hand_error_m: list[float] = field(default_factory=list)
+    push_force: list[list[float]] = field(default_factory=list)
+
+    _SERIES = ("t", "state", "joint_angles", "torques", "com", "contact_forces", "hand_position",
+               "hand_reference", "hand_error_m", "push_force")
+
+    def summary(self) -> dict[str, Any]:
+        """The figures without the time series (JSON-compatible)."""
+        d = asdict(self)
+        for k in self._SERIES:
+            d.pop(k)
+        return json_safe(d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict with the series (JSON-compatible, NaN as ``None``)."""
+        return json_safe(asdict(self))
+
+    def to_json(self, **kwargs: Any) -> str:
+        """JSON text (strict: no NaN)."""
+        return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
+
+
+# --------------------------------------------------------------------------- helpers
+def _load(scenario: Any, variant: str | None) -> BuiltScenario:
+    from dhm_posture.scenario import BuiltScenario, load_scenario
+
+    if isinstance(scenario, BuiltScenario):
+        if variant is not None and scenario.variant != variant:
+            raise SimulationError(f"variant={variant!r}: the scenario is already built with variant "
+                                  f"{scenario.variant!r}; pass the scenario file instead")
+        return scenario
+    if isinstance(scenario, str | Path):
+        return load_scenario(scenario).build(variant)
+    raise SimulationError(f"scenario must be a scenario file path or a BuiltScenario, got {type(scenario).__name__}")
+
+
+def _wxyz(R: np.ndarray) -> np.ndarray:
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return np.array([w, x, y, z])
+
+
+def _R(q_wxyz: np.ndarray) -> np.ndarray:
+    w, x, y, z = q_wxyz
+    return Rotation.from_quat([x, y, z, w]).as_matrix()
+
+
+def _vec(name: str, v: Any) -> np.ndarray:
+    a = np.asarray(v, float).reshape(-1)
+    if a.size != 3 or not np.all(np.isfinite(a)):
+        raise SimulationError(f"{name} must be 3 finite numbers [m], got {v!r}")
+    return a
+
+
+@dataclass
+class _Key:
+    """A key posture: the solver result and its MuJoCo qpos, torques and sole forces."""
+
+    name: str
+    result: PostureResult
+    qpos: np.ndarray
+    torques: np.ndarray
+    soles: dict[str, np.ndarray]
+    palm: dict[str, np.ndarray]   # site -> 4x4 pose
+    targets: tuple[str, ...] = ()  # the palm sites this key posture places
+
+
+#: DOFs a key posture may change from the standing one (the arms: the trunk stays upright, as the
+#: paper's thorax task asks)
+_UPPER = ("r_sternoclavicular", "r_shoulder", "r_elbow", "r_wrist",
+          "l_sternoclavicular", "l_shoulder", "l_elbow", "l_wrist")
+
+
+def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarray, free: list[int],
+            targets: dict[str, np.ndarray], iters: int = 200, start: np.ndarray | None = None,
+            orientation: bool = True) -> np.ndarray:
+    """``qpos0`` with the DOFs ``free`` moved so that each palm site reaches its 4x4 target (position and
+    orientation): damped least squares, the null space drawn toward the solver's angles ``q_pred``,
+    the joint ranges kept."""
+    import mujoco
+
+    from dhm_posture.dynamics.controller import rotation_error
+
+    d = mujoco.MjData(mjm)
+    qadr = np.asarray(idx.qpos_adr, int)[free]
+    vadr = np.asarray(idx.dof_adr, int)[free]
+    lo = np.array([model.dof(model.dof_names[i]).lower for i in free])
+    hi = np.array([model.dof(model.dof_names[i]).upper for i in free])
+    qpos = qpos0.copy()
+    qpos[qadr] = np.clip(q_pred[free] if start is None else start[qadr], lo, hi)
+    sites = {s: idx.site(s) for s in targets}
+    jp, jr = np.zeros((3, mjm.nv)), np.zeros((3, mjm.nv))
+    for _ in range(iters):
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(mjm, d)
+        mujoco.mj_comPos(mjm, d)
+        es, Js = [], []
+        for s, T in targets.items():
+            sid = sites[s]
+            mujoco.mj_jacSite(mjm, d, jp, jr, sid)
+            es.append(T[:3, 3] - d.site_xpos[sid])
+            Js.append(jp[:, vadr].copy())
+            if orientation:
+                es.append(0.1 * rotation_error(T[:3, :3], d.site_xmat[sid].reshape(3, 3)))
+                Js.append(0.1 * jr[:, vadr].copy())
+        e, J = np.concatenate(es), np.vstack(Js)
+        if np.linalg.norm(e) < 1e-6:
+            break
+        JJ = J @ J.T + 1e-4 * np.eye(len(e))
+        dq = J.T @ np.linalg.solve(JJ, e)
+        null = np.eye(len(free)) - J.T @ np.linalg.solve(JJ, J)
+        dq += 0.1 * null @ (q_pred[free] - qpos[qadr])
+        qpos[qadr] = np.clip(qpos[qadr] + dq, lo, hi)
+    return qpos
+
+
+class _Blend:
+    """Piecewise reference between key postures on the time axis: holds, minimum-jerk segments
+    through key postures (with passage times), and ramps ``a + s(t) (b - a)``."""
+
+    def __init__(self) -> None:
+        self.pieces: list[tuple[float, float, Any]] = []
+
+    def hold(self, t0: float, t1: float, k: _Key) -> None:
+        self.pieces.append((t0, t1, ("hold", k)))
+
+    def move(self, times: Sequence[float], keys: Sequence[_Key]) -> None:
+        def stack(f: Any) -> MinJerkTrajectory:
+            return MinJerkTrajectory(np.array([f(k) for k in keys]), np.asarray(times, float))
+
+        self.pieces.append((times[0], times[-1], ("move", keys, stack(lambda k: k.qpos),
+                                                  stack(lambda k: k.torques),
+                                                  {s: stack(lambda k, s=s: k.soles[s]) for s in keys[0].soles})))
+
+    def ramp(self, t0: float, t1: float, a: _Key, b: _Key, s: Any) -> None:
+        self.pieces.append((t0, t1, ("ramp", a, b, s)))
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        piece = next((p for p in self.pieces if t < p[1]), self.pieces[-1])
+        kind = piece[2]
+        if kind[0] == "hold":
+            k = kind[1]
+            return k.qpos.copy(), k.torques.copy(), {s: f.copy() for s, f in k.soles.items()}
+        if kind[0] == "move":
+            tt = min(max(t, piece[0]), piece[1])
+            return (kind[2].position(tt).reshape(-1), kind[3].position(tt).reshape(-1),
+                    {s: f.position(tt).reshape(-1) for s, f in kind[4].items()})
+        _, a, b, sfun = kind
+        s = float(sfun(t))
+        return (a.qpos + s * (b.qpos - a.qpos), a.torques + s * (b.torques - a.torques),
+                {n: a.soles[n] + s * (b.soles[n] - a.soles[n]) for n in a.soles})
+
+
+def _normalise_quat(qpos: np.ndarray, adr: int) -> np.ndarray:
+    q = qpos.copy()
+    q[adr + 3: adr + 7] /= np.linalg.norm(q[adr + 3: adr + 7])
+    return q
+
+
+# --------------------------------------------------------------------------- simulate_task
+def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one_hand", *,
+                  force_N: Sequence[float] | None = None, pick_m: Sequence[float] | None = None,
+                  via_m: Sequence[float] | None = None, control_dt: float = 0.01, physics_dt: float = 0.002,
+                  extra_s: float = 0.11, weights: ControllerWeights | None = None,
+                  gains: ControllerGains | None = None, solver: str = "daqp", hand_tolerance_m: float = 0.03,
+                  fall_drop_m: float = 0.10, settle_s: float = 0.1, impratio: float = 10.0,
+                  noslip_iterations: int = 5, hand_orientation: bool = True,
+                  series: bool = True) -> SimulationResult:
+    """Run one insert-fitting cycle of a scenario in MuJoCo under the whole-body controller.
+
+    Args:
+        scenario: a scenario file (path) or a :class:`~dhm_posture.scenario.BuiltScenario`; its
+            task gives the working hand (``task.end_effector``, a right or left palm), the
+            insertion pose (``task.target``) and the push force (``task.force``, exerted by the
+            hand on the workstation, world [N]).
+        variant: scenario variant (e.g. ``"insert_06"``).
+        machine: ``"one_hand"``, ``"two_hand"`` or ``"hand_tool"`` (sec. 3.7).
+        force_N: push force [N] (world) instead of the scenario's.
+        pick_m: where the working hand (one-hand) or the other hand (two-hand) grasps the insert
+            [m]; default 0.10 m beyond the insertion point, 0.01 m above it (one-hand), or that
+            point moved 0.25 m toward the other hand (two-hand).
+        via_m: the reach's via point over the table edge [m]; default halfway between the hand's
+            start and the pick, 0.10 m above the higher of the pick and the insertion point.
+        control_dt: control step [s] (0.01 as in the paper); physics_dt: MuJoCo step [s], must
+            divide it.
+        extra_s: time simulated after the machine's cycle [s].
+        weights, gains, solver: controller settings (sec. 4 defaults).
+        hand_tolerance_m: largest palm distance from the insertion point during the push [m].
+        fall_drop_m: pelvis/COM drop that counts as a fall [m].
+        settle_s: time excluded from the peak torques [s].
+        impratio, noslip_iterations: MuJoCo friction settings (as in :func:`~dhm_posture.dynamics.validate.validate`).
+        hand_orientation: track the hand orientation too (else its position only).
+        series: keep the time series in the result.
+
+    Returns:
+        A :class:`SimulationResult` (an incomplete cycle is a normal result).
+
+    Raises:
+        SimulationError: an unknown machine, bad times or points, a working hand that is not a palm.
+    """
+    import mujoco
+
+    from dhm_posture.solve import PosturePredictor, Target, Task
+
+    t_wall0 = time.perf_counter()
+    if machine not in MACHINES:
+        raise SimulationError(f"machine={machine!r} must be one of {', '.join(MACHINES)}")
+    for name, v in (("control_dt", control_dt), ("physics_dt", physics_dt)):
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise SimulationError(f"{name} must be a positive number of seconds, got {v!r}")
+    if not (isinstance(extra_s, int | float) and math.isfinite(extra_s) and extra_s >= 0):
+        raise SimulationError(f"extra_s must be >= 0 [s], got {extra_s!r}")
+    nsub = round(control_dt / physics_dt)
+    if nsub < 1 or abs(nsub * physics_dt - control_dt) > 1e-9:
+        raise SimulationError(f"physics_dt={physics_dt} must divide control_dt={control_dt}")
+    built = _load(scenario, variant)
+    model, task = built.model, built.task
+    site = task.end_effector
+    if site not in ("r_palm", "l_palm"):
+        raise SimulationError(f"scenario task.end_effector={site!r}: the insert-fitting machines push with a "
+                              "palm (r_palm or l_palm)")
+    limb = site[0]
+    other = "l" if limb == "r" else "r"
+    force = np.asarray(task.force, float) if force_N is None else _vec("force_N", force_N)
+    stance = built.stance
+    pred = PosturePredictor(model)
+
+    def key(name: str, tsk: Task | None, *sites_: str) -> _Key:
+        r = pred.predict(tsk, stance=stance)
+        q = _q(r, model)
+        Tp = _frame(r, "pelvis")
+        poses = model.site_poses(q, root="pelvis", T_root=Tp)
+        sup = _supports(r, model)
+        return _Key(name, r, np.zeros(0), np.zeros(model.n_dof),
+                    {s["site"]: np.asarray(s["force"], float) for s in sup if s["site"].endswith("_sole")},
+                    {s: np.asarray(poses[s], float) for s in ("r_palm", "l_palm")}, tuple(sites_))
+
+    # ---- key postures (static solver)
+    k_idle = key("idle", None)
+    home = {s[0]: k_idle.palm[s] for s in ("r_palm", "l_palm")}
+    insert = np.asarray(task.target.position, float)
+    z_ins = task.target.z_axis
+    x_ins = task.target.x_axis
+    if machine == "one_hand":
+        pick = insert + np.array([0.10, 0.0, 0.01]) if pick_m is None else _vec("pick_m", pick_m)
+        start = home[limb][:3, 3]
+    else:
+        side = 1.0 if other == "l" else -1.0
+        pick = insert + np.array([0.10, 0.25 * side, 0.01]) if pick_m is None else _vec("pick_m", pick_m)
+        start = home[other][:3, 3]
+    via = (np.array([(start[0] + pick[0]) / 2, (start[1] + pick[1]) / 2, max(pick[2], insert[2]) + 0.05])
+           if via_m is None else _vec("via_m", via_m))
+    down = np.array([0.0, 0.0, -1.0])
+    k_ins = key("insert", Task(site, Target(insert, z_axis=z_ins, x_axis=x_ins)), site)
+    k_push = key("push", Task(site, Target(insert, z_axis=z_ins, x_axis=x_ins), force=force), site)
+    if machine == "one_hand":
+        k_via = key("via", Task(site, Target(via)), site)
+        k_pick = key("pick", Task(site, Target(pick, z_axis=down)), site)
+        pose = {n: (k.palm[site][:3, 3], _wxyz(k.palm[site][:3, :3])) for n, k in
+                (("pick", k_pick), ("via", k_via), ("insert", k_ins))}
+        fsm = one_hand_insert_fitting((home[limb][:3, 3], _wxyz(home[limb][:3, :3])), pose["pick"], pose["insert"],
+                                      force, via=[pose["via"][0]], limb=limb)
+        keys = [k_idle, k_via, k_pick, k_ins, k_push]
+    else:
+        osite = f"{other}_palm"
+        handover = 0.5 * (insert + pick) + np.array([-0.15, 0.0, 0.05])
+        k_hand = key("handover", Task(site, Target(handover)), site)
+        k_opick = key("other_pick", Task(osite, Target(pick, z_axis=down)), osite)
+        k_ohand = key("other_handover", Task(osite, Target(handover + np.array([0.0, 0.08 * side, 0.0]))), osite)
+        initial = {limb: (home[limb][:3, 3], _wxyz(home[limb][:3, :3])),
+                   other: (home[other][:3, 3], _wxyz(home[other][:3, :3]))}
+        pose_ins = (k_ins.palm[site][:3, 3], _wxyz(k_ins.palm[site][:3, :3]))
+        fsm = two_hand_insert_fitting(
+            initial, (k_opick.palm[osite][:3, 3], _wxyz(k_opick.palm[osite][:3, :3])),
+            (k_hand.palm[site][:3, 3], _wxyz(k_hand.palm[site][:3, :3])), pose_ins, force,
+            tool=machine == "hand_tool")
+        if limb != "r":  # the two-hand machine pushes with the right hand
+            raise SimulationError("two_hand / hand_tool: the working hand must be r_palm")
+        keys = [k_idle, k_hand, k_ins, k_push, k_opick, k_ohand]
+    # ---- MuJoCo model: soles on the floor; the pushing arm does not collide with the world
+    supports = [s for s in _supports(k_idle.result, model) if s["site"].endswith("_sole")]
+    fmu = next((s["mu"] for s in supports), DEFAULT_FLOOR_MU)
+    arm = (f"{limb}_hand", f"{limb}_forearm") + ((f"{other}_hand", f"{other}_forearm") if machine != "one_hand" else ())
+    mjm, idx = _build_model(model, built.environment, supports, physics_dt=physics_dt, floor_mu=float(fmu),
+                            exclude_world=arm)
+    mjm.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    mjm.opt.impratio = float(impratio)
+    mjm.opt.noslip_iterations = int(noslip_iterations)
+    fadr = int(mjm.jnt_qposadr[int(mjm.dof_jntid[idx.free_dof_adr])])
+    k_idle.qpos = idx.qpos(model, _q(k_idle.result, model), root="pelvis", T_root=_frame(k_idle.result, "pelvis"),
+                           nq=mjm.nq)
+    # the solver places the free foot (and turns it) anew for every key posture; in the simulation
+    # the feet stay put. Each key posture is therefore the standing one with the trunk and the arms
+    # moved so that the palms reach the key pose (damped least squares from the solver's angles).
+    names = list(model.dof_names)
+    free = [i for i, nm in enumerate(names) if nm.startswith(_UPPER)]
+    for k in keys[1:]:
+        k.qpos = _ik_key(mjm, idx, model, k_idle.qpos, _q(k.result, model), free,
+                         {s: k.palm[s] for s in k.targets})
+        k.soles = k_idle.soles
+    # ---- joint-posture reference
+    blend = _Blend()
+    ph = {(lb, i): (g.start, g.end, g.state) for lb, segs in fsm._segments.items() for i, g in enumerate(segs)}
+    segs = fsm._segments[limb]
+    T = fsm.duration
+
+    def ramp(t: float) -> float:
+        return float(np.linalg.norm(fsm.reference(t)[limb].force) / max(np.linalg.norm(force), 1e-12))
+
+    if machine == "one_hand":
+        t = [g.start for g in segs] + [segs[-1].end]
+        # idle | reach (via) | grasp | position | push | release | idle home
+        blend.hold(t[0], t[1], k_idle)
+        blend.move([t[1], 0.5 * (t[1] + t[2]), t[2]], [k_idle, k_via, k_pick])
+        blend.hold(t[2], t[3], k_pick)
+        blend.move([t[3], t[4]], [k_pick, k_ins])
+        blend.ramp(t[4], t[5], k_ins, k_push, ramp)
+        blend.hold(t[5], t[6], k_ins)
+        blend.move([t[6], t[7]], [k_ins, k_idle])
+    else:
+        # the working arm's key postures; the other arm's joints are held loosely (see posture gains)
+        r_segs = segs
+        t = [g.start for g in r_segs] + [r_segs[-1].end]
+        blend.hold(t[0], t[1], k_idle)
+        blend.move([t[1], t[2]], [k_idle, k_hand])
+        blend.hold(t[2], t[3], k_hand)
+        blend.move([t[3], t[4]], [k_hand, k_ins])
+        blend.ramp(t[4], t[5], k_ins, k_push, ramp)
+        blend.hold(t[5], t[6], k_ins)
+        blend.move([t[6], t[7]], [k_ins, k_idle])
+    del ph
+    # sampled on the control grid, derivatives by central differences
+    n_steps = round((T + extra_s) / control_dt)
+    tg = np.arange(n_steps) * control_dt
+    refs = [blend(float(x)) for x in tg]
+    QP = np.array([_normalise_quat(r[0], fadr) for r in refs])
+    # joint reference consistent with the hand reference: IK of the machine's hand poses along the
+    # cycle (warm-started from the previous step), its null space drawn toward the key-posture blend
+    prev = None
+    hinge = np.asarray(idx.qpos_adr, int)
+    for i, x in enumerate(tg):
+        lr = fsm.reference(float(x))
+        tg_pose = {}
+        for lb in fsm.tracks:
+            T4 = np.eye(4)
+            T4[:3, :3], T4[:3, 3] = _R(lr[lb].quaternion), lr[lb].position
+            tg_pose[f"{lb}_palm"] = T4
+        QP[i] = _ik_key(mjm, idx, model, QP[i], QP[i][hinge], free, tg_pose, iters=200 if prev is None else 15,
+                        start=prev, orientation=hand_orientation)
+        prev = QP[i]
+    TAU = np.array([r[1] for r in refs])
+    SOLE = {s: np.array([r[2][s] for r in refs]) for s in refs[0][2]}
+    hadr = np.asarray(idx.qpos_adr, int)
+    QH = QP[:, hadr]
+    DQ = np.gradient(QH, control_dt, axis=0)
+    DDQ = np.gradient(DQ, control_dt, axis=0)
+    dref = mujoco.MjData(mjm)
+    pelvis, thorax, head = idx.body("pelvis"), idx.body("thorax"), idx.body("head")
+    COMR = np.zeros((n_steps, 3))
+    RTH = np.zeros((n_steps, 3, 3))
+    RHD = np.zeros((n_steps, 3, 3))
+    for i in range(n_steps):
+        dref.qpos[:] = QP[i]
+        mujoco.mj_kinematics(mjm, dref)
+        mujoco.mj_comPos(mjm, dref)
+        COMR[i] = dref.subtree_com[pelvis]
+        RTH[i] = dref.xmat[thorax].reshape(3, 3)
+        RHD[i] = dref.xmat[head].reshape(3, 3)
+    DCOM = np.gradient(COMR, control_dt, axis=0)
+    DDCOM = np.gradient(DCOM, control_dt, axis=0)
+    # ---- simulation
+    d = mujoco.MjData(mjm)
+    d.qpos[:] = QP[0]
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(mjm, d)
+    limbs = list(fsm.tracks)
+    sites = {lb: idx.site(f"{lb}_palm") for lb in limbs}
+    ee_body = {lb: int(mjm.site_bodyid[sites[lb]]) for lb in limbs}
+
+    def reference(i: int, tt: float) -> tuple[ControlReference, dict[str, np.ndarray]]:
+        lr = fsm.reference(tt)
+        ees = []
+        forces = {}
+        for lb in limbs:
+            x = lr[lb]
+            forces[lb] = x.force
+            ees.append(EndEffectorTarget(sites[lb], x.position, _R(x.quaternion) if hand_orientation else None,
+                                         x.force, np.zeros(3),
+                                         x.velocity, x.acceleration, x.angular_velocity, x.angular_acceleration))
+        ref = ControlReference(qpos=QP[i], com=COMR[i], thorax_rotation=RTH[i], head_rotation=RHD[i],
+                               end_effectors=tuple(ees), support_forces={s: v[i] for s, v in SOLE.items()},
+                               torques=TAU[i], com_velocity=DCOM[i], com_acceleration=DDCOM[i],
+                               joint_velocity=DQ[i], joint_acceleration=DDQ[i])
+        return ref, forces
+
+    ref0, forces = reference(0, 0.0)
+    pts = _contact_points(model, idx, supports)
+    ctrl = WholeBodyController(mjm, idx, pts, ref0, weights=weights, gains=gains, solver=solver)
+
+    def apply_force() -> None:
+        for lb in limbs:
+            F = forces[lb]
+            b = ee_body[lb]
+            p = d.site_xpos[sites[lb]]
+            d.xfrc_applied[b, :3] = -F
+            d.xfrc_applied[b, 3:] = np.cross(p - d.xipos[b], -F)
+
+    sole_names = [s["site"] for s in supports]
+    seg_of = {s.name: s.segment for s in model.skeleton.sites}
+    body_sole = {idx.body(seg_of[s]): s for s in sole_names}
+    n = model.n_dof
+    T_ = np.zeros(n_steps)
+    Q_ = np.zeros((n_steps, n))
+    TAU_ = np.zeros((n_steps, n))
+    COM_ = np.zeros((n_steps, 3))
+    CF_ = {s: np.zeros((n_steps, 3)) for s in [*sole_names, "other"]}
+    HP_ = np.zeros((n_steps, 3))
+    HR_ = np.zeros((n_steps, 3))
+    PF_ = np.zeros((n_steps, 3))
+    ST_: list[str] = []
+    reached: list[str] = []
+    step_times = []
+    relaxed = 0
+    finite = True
+    z0 = float(d.xpos[pelvis][2])
+    com0 = d.subtree_com[pelvis].copy()
+    fbuf = np.zeros(6)
+    act = idx.actuator_id
+    k_done = 0
+    t_loop = time.perf_counter()
+    for i in range(n_steps):
+        tt = i * control_dt
+        ref, forces = reference(i, tt)
+        lr = fsm.reference(tt)[limb]
+        if not reached or reached[-1] != f"{lr.index}:{lr.state}":
+            reached.append(f"{lr.index}:{lr.state}")
+        ctrl.set_reference(ref)
+        mujoco.mj_step1(mjm, d)
+        apply_force()
+        st = ctrl.step(d)
+        step_times.append(st.wall_time_s)
+        relaxed += int(st.relaxed)
+        d.ctrl[act] = st.tau
+        mujoco.mj_step2(mjm, d)
+        for _ in range(nsub - 1):
+            apply_force()
+            mujoco.mj_step(mjm, d)
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            finite = False
+            break
+        mujoco.mj_kinematics(mjm, d)
+        mujoco.mj_comPos(mjm, d)
+        T_[i] = d.time
+        Q_[i] = d.qpos[idx.qpos_adr]
+        TAU_[i] = st.tau
+        COM_[i] = d.subtree_com[pelvis]
+        HP_[i] = d.site_xpos[sites[limb]]
+        HR_[i] = lr.position
+        PF_[i] = forces[limb]
+        ST_.append(lr.state)
+        for c_i in range(d.ncon):
+            con = d.contact[c_i]
+            b1, b2 = int(mjm.geom_bodyid[con.geom1]), int(mjm.geom_bodyid[con.geom2])
+            mujoco.mj_contactForce(mjm, d, c_i, fbuf)
+            fw = con.frame.reshape(3, 3).T @ fbuf[:3]
+            if b2 != 0 and b1 == 0:
+                body, f_on = b2, fw
+            elif b1 != 0 and b2 == 0:
+                body, f_on = b1, -fw
+            else:
+                continue
+            CF_[body_sole.get(body, "other")][i] += f_on
+        k_done = i + 1
+        drop = max(z0 - float(d.xpos[pelvis][2]), com0[2] - float(COM_[i, 2]))
+        if drop > fall_drop_m:
+            break
+    wall = time.perf_counter() - t_loop
+    m_ = k_done
+    T_, Q_, TAU_, COM_, HP_, HR_, PF_ = (a[:m_] for a in (T_, Q_, TAU_, COM_, HP_, HR_, PF_))
+    CF_ = {s: v[:m_] for s, v in CF_.items()}
+    # ---- figures
+    fails: list[str] = []
+    if not finite:
+        fails.append("simulation diverged (non-finite state)")
+    pelvis_drop = float(com0[2] - COM_[:, 2].min()) if m_ else float("nan")
+    fell = not (pelvis_drop <= fall_drop_m)
+    if fell:
+        fails.append(f"fall: the COM dropped {pelvis_drop * 1000:.0f} mm")
+    com_drift = float(np.max(np.linalg.norm(COM_[:, :2] - com0[:2], axis=1))) if m_ else float("nan")
+    names_all = [s.state.name for s in segs]
+    names_seen = [r.split(":", 1)[1] for r in reached]
+    missing = [f"{i}:{nm}" for i, nm in enumerate(names_all) if f"{i}:{nm}" not in reached]
+    if missing:
+        fails.append("states not reached: " + ", ".join(missing))
+    err = np.linalg.norm(HP_ - HR_, axis=1) if m_ else np.zeros(0)
+    fpk = float(np.linalg.norm(force))
+    pushing = np.linalg.norm(PF_, axis=1) >= 0.5 * fpk if m_ else np.zeros(0, bool)
+    push_err = float(np.max(np.linalg.norm(HP_[pushing] - insert, axis=1))) if pushing.any() else float("nan")
+    if not (push_err <= hand_tolerance_m):
+        fails.append(f"hand off the insertion point during the push: {push_err * 1000:.0f} mm "
+                     f"(tolerance {hand_tolerance_m * 1000:.0f} mm)")
+    names = list(model.dof_names)
+    settle = T_ > settle_s
+    lo, hi = ctrl.tau_lo, ctrl.tau_hi
+    TS = TAU_[settle] if settle.any() else np.zeros((0, n))
+    peak = np.max(np.abs(TS), axis=0) if len(TS) else np.zeros(n)
+    ratio = np.where(TS >= 0, TS / np.where(hi > 0, hi, np.inf), TS / np.where(lo < 0, lo, -np.inf))
+    cap = np.max(ratio, axis=0) if len(TS) else np.zeros(n)
+    wrist = {}
+    for dof in (f"{limb}_wrist_flexion", f"{limb}_wrist_deviation"):
+        j = names.index(dof)
+        wrist[dof] = {"max_nm": float(TS[:, j].max()) if len(TS) else float("nan"),
+                      "min_nm": float(TS[:, j].min()) if len(TS) else float("nan"),
+                      "capacity_pos_nm": float(hi[j]), "capacity_neg_nm": float(-lo[j]),
+                      "capacity_ratio": float(cap[j])}
+    elbow = float(peak[names.index(f"{limb}_elbow_flexion")])
+    # ---- OCRA of the working limb from the simulated cycle
+    ocra = _ocra(model, fsm, limb, T_, Q_, TAU_, lo, hi, control_dt)
+    series_kw: dict[str, Any] = {}
+    if series:
+        series_kw = {"t": T_.tolist(), "state": ST_[:m_], "joint_angles": Q_.tolist(), "torques": TAU_.tolist(),
+                     "com": COM_.tolist(), "contact_forces": {s: v.tolist() for s, v in CF_.items()},
+                     "hand_position": HP_.tolist(), "hand_reference": HR_.tolist(), "hand_error_m": err.tolist(),
+                     "push_force": PF_.tolist()}
+    del names_seen
+    return SimulationResult(
+        scenario=built.name, variant=built.variant, machine=machine, completed=not fails, reason="; ".join(fails),
+        states_reached=[r.split(":", 1)[1] for r in reached], duration_s=float(m_ * control_dt),
+        control_dt_s=control_dt, physics_dt_s=physics_dt, limb=limb, push_force_n=force.tolist(),
+        push_hand_error_m=push_err, max_hand_error_m=float(err.max()) if len(err) else float("nan"),
+        pelvis_drop_m=pelvis_drop, fell=fell, com_drift_m=com_drift, peak_elbow_flexion_torque_nm=elbow,
+        wrist_torques=wrist, peak_torques=dict(zip(names, peak.tolist(), strict=True)),
+        peak_capacity_ratio=float(cap.max()) if len(TS) else float("nan"),
+        capacity_ratio=dict(zip(names, cap.tolist(), strict=True)), relaxed_steps=relaxed,
+        controller_step_s=float(np.median(step_times)) if step_times else float("nan"),
+        wall_time_s=time.perf_counter() - t_wall0, real_time_factor=float(m_ * control_dt / wall) if wall > 0 else 0.0,
+        ocra=ocra, keyframes={k.name: k.result.status for k in keys}, dof_names=names, **series_kw)
+
+
+def _ocra(model: Any, fsm: TaskMachine, limb: str, t: np.ndarray, q: np.ndarray, tau: np.ndarray,
+          lo: np.ndarray, hi: np.ndarray, control_dt: float) -> dict[str, Any]:
+    """OCRA of ``limb`` from the simulated cycle (see the module docstring)."""
+    from dhm_posture.assess.ocra import OcraMultipliers, OcraTask, ocra_from_time_series, ocra_index
+
+    ref = seed000_reference()["ocra_table3"]
+    cycle = t <= fsm.duration + 1e-9
+    if not cycle.any():
+        return {}
+    names = list(model.dof_names)
+    ratio = np.where(tau >= 0, tau / np.where(hi > 0, hi, np.inf), tau / np.where(lo < 0, lo, -np.inf))
+    step = max(1, round(0.05 / control_dt))   # 20 Hz samples of the cycle
+    rows = np.flatnonzero(cycle)[::step]
+    samples = [PostureResult(status="feasible", joint_angles=dict(zip(names, q[i].tolist(), strict=True)),
+                             lambda_dof=dict(zip(names, ratio[i].tolist(), strict=True))) for i in rows]
+    ntc = fsm.technical_actions()[limb]
+    ct = float(fsm.duration)
+    ts = ocra_from_time_series(samples, OcraTask(ntc=ntc, cycle_time_s=ct, duration_min=float(ref["duration_min"])),
+                               side=limb)  # type: ignore[arg-type]
+    m = ts.multipliers
+    # D, Du_M, Rc_M and Ad_M as in the paper's Table 3 (the simulated cycle does not tell them)
+    mult = OcraMultipliers(posture=m["posture"], repetitiveness=m["repetitiveness"],
+                           additional=float(ref["additional"]), force=m["force"], recovery=float(ref["recovery"]),
+                           duration=float(ref["duration_multiplier"]))
+    r = ocra_index(ntc, ct, float(ref["duration_min"]), mult, limb="right" if limb == "r" else "left",
+                   inputs={**ts.inputs, "technical_actions": list(TECHNICAL_ACTIONS),
+                           "source": "Po_M, Fo_M: simulated cycle; D, Du_M, Rc_M, Ad_M: seed 000 Table 3"})
+    return r.to_dict()
