@@ -40,6 +40,7 @@ the machine and, as in the paper's Table 3, its net duration D and multipliers D
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -57,6 +58,7 @@ from dhm_posture.dynamics.controller import (
     ControlReference,
     EndEffectorTarget,
     WholeBodyController,
+    rotation_error,
 )
 from dhm_posture.dynamics.fsm import (
     TECHNICAL_ACTIONS,
@@ -231,6 +233,12 @@ class _Key:
     soles: dict[str, np.ndarray]
     palm: dict[str, np.ndarray]   # site -> 4x4 pose
     targets: tuple[str, ...] = ()  # the palm sites this key posture places
+    whole_body: bool = False       # the solver's posture (else: standing + arms by IK)
+
+
+def _sole_poses(model: Any, r: PostureResult, sites: Sequence[str]) -> dict[str, np.ndarray]:
+    P = model.site_poses(_q(r, model), root="pelvis", T_root=_frame(r, "pelvis"))
+    return {s: np.asarray(P[s], float) for s in sites}
 
 
 #: DOFs a key posture may change from the standing one (the arms: the trunk stays upright, as the
@@ -390,7 +398,8 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     limb = site[0]
     other = "l" if limb == "r" else "r"
     force = np.asarray(task.force, float) if force_N is None else _vec("force_N", force_N)
-    stance = built.stance
+    # the free foot of a both-feet stance is pinned at its neutral place (the feet do not step)
+    stance = dataclasses.replace(built.stance, free_foot_region=(0.002, 0.002))
     pred = PosturePredictor(model)
 
     def key(name: str, tsk: Task | None, *sites_: str) -> _Key:
@@ -419,16 +428,15 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     via = (np.array([(start[0] + pick[0]) / 2, (start[1] + pick[1]) / 2, max(pick[2], insert[2]) + 0.05])
            if via_m is None else _vec("via_m", via_m))
     down = np.array([0.0, 0.0, -1.0])
-    k_ins = key("insert", Task(site, Target(insert, z_axis=z_ins, x_axis=x_ins)), site)
     k_push = key("push", Task(site, Target(insert, z_axis=z_ins, x_axis=x_ins), force=force), site)
     if machine == "one_hand":
         k_via = key("via", Task(site, Target(via)), site)
         k_pick = key("pick", Task(site, Target(pick, z_axis=down)), site)
         pose = {n: (k.palm[site][:3, 3], _wxyz(k.palm[site][:3, :3])) for n, k in
-                (("pick", k_pick), ("via", k_via), ("insert", k_ins))}
+                (("pick", k_pick), ("via", k_via), ("insert", k_push))}
         fsm = one_hand_insert_fitting((home[limb][:3, 3], _wxyz(home[limb][:3, :3])), pose["pick"], pose["insert"],
                                       force, via=[pose["via"][0]], limb=limb)
-        keys = [k_idle, k_via, k_pick, k_ins, k_push]
+        keys = [k_idle, k_via, k_pick, k_push]
     else:
         osite = f"{other}_palm"
         handover = 0.5 * (insert + pick) + np.array([-0.15, 0.0, 0.05])
@@ -437,14 +445,14 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         k_ohand = key("other_handover", Task(osite, Target(handover + np.array([0.0, 0.08 * side, 0.0]))), osite)
         initial = {limb: (home[limb][:3, 3], _wxyz(home[limb][:3, :3])),
                    other: (home[other][:3, 3], _wxyz(home[other][:3, :3]))}
-        pose_ins = (k_ins.palm[site][:3, 3], _wxyz(k_ins.palm[site][:3, :3]))
+        pose_ins = (k_push.palm[site][:3, 3], _wxyz(k_push.palm[site][:3, :3]))
         fsm = two_hand_insert_fitting(
             initial, (k_opick.palm[osite][:3, 3], _wxyz(k_opick.palm[osite][:3, :3])),
             (k_hand.palm[site][:3, 3], _wxyz(k_hand.palm[site][:3, :3])), pose_ins, force,
             tool=machine == "hand_tool")
         if limb != "r":  # the two-hand machine pushes with the right hand
             raise SimulationError("two_hand / hand_tool: the working hand must be r_palm")
-        keys = [k_idle, k_hand, k_ins, k_push, k_opick, k_ohand]
+        keys = [k_idle, k_hand, k_push, k_opick, k_ohand]
     # ---- MuJoCo model: soles on the floor; the pushing arm does not collide with the world
     supports = [s for s in _supports(k_idle.result, model) if s["site"].endswith("_sole")]
     fmu = next((s["mu"] for s in supports), DEFAULT_FLOOR_MU)
@@ -462,10 +470,22 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     # moved so that the palms reach the key pose (damped least squares from the solver's angles).
     names = list(model.dof_names)
     free = [i for i, nm in enumerate(names) if nm.startswith(_UPPER)]
+    sole_sites = [s["site"] for s in supports]
+    feet0 = {s: k_idle_sole for s, k_idle_sole in _sole_poses(model, k_idle.result, sole_sites).items()}
     for k in keys[1:]:
-        k.qpos = _ik_key(mjm, idx, model, k_idle.qpos, _q(k.result, model), free,
-                         {s: k.palm[s] for s in k.targets})
-        k.soles = k_idle.soles
+        feet = _sole_poses(model, k.result, sole_sites)
+        same = all(np.linalg.norm(feet[s][:3, 3] - feet0[s][:3, 3]) < 0.005 and
+                   np.linalg.norm(rotation_error(feet0[s][:3, :3], feet[s][:3, :3])) < math.radians(3) for s in feet)
+        if same and k.result.feasible:   # the solver's whole-body posture (it may lean), feet where they are
+            k.qpos = idx.qpos(model, _q(k.result, model), root="pelvis", T_root=_frame(k.result, "pelvis"),
+                              nq=mjm.nq)
+            if k.qpos[fadr + 3: fadr + 7] @ k_idle.qpos[fadr + 3: fadr + 7] < 0:
+                k.qpos[fadr + 3: fadr + 7] *= -1.0
+            k.whole_body = True
+        else:   # the solver turned the free foot: the standing posture with the arms moved instead
+            k.qpos = _ik_key(mjm, idx, model, k_idle.qpos, _q(k.result, model), free,
+                             {s: k.palm[s] for s in k.targets})
+            k.soles = k_idle.soles
     # ---- joint-posture reference
     blend = _Blend()
     ph = {(lb, i): (g.start, g.end, g.state) for lb, segs in fsm._segments.items() for i, g in enumerate(segs)}
@@ -481,10 +501,11 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         blend.hold(t[0], t[1], k_idle)
         blend.move([t[1], 0.5 * (t[1] + t[2]), t[2]], [k_idle, k_via, k_pick])
         blend.hold(t[2], t[3], k_pick)
-        blend.move([t[3], t[4]], [k_pick, k_ins])
-        blend.ramp(t[4], t[5], k_ins, k_push, ramp)
-        blend.hold(t[5], t[6], k_ins)
-        blend.move([t[6], t[7]], [k_ins, k_idle])
+        # the body takes the push posture (leaning into the force) while the hand positions the insert,
+        # and holds it through the push and the release
+        blend.move([t[3], t[4]], [k_pick, k_push])
+        blend.hold(t[4], t[6], k_push)
+        blend.move([t[6], t[7]], [k_push, k_idle])
     else:
         # the working arm's key postures; the other arm's joints are held loosely (see posture gains)
         r_segs = segs
@@ -492,10 +513,9 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         blend.hold(t[0], t[1], k_idle)
         blend.move([t[1], t[2]], [k_idle, k_hand])
         blend.hold(t[2], t[3], k_hand)
-        blend.move([t[3], t[4]], [k_hand, k_ins])
-        blend.ramp(t[4], t[5], k_ins, k_push, ramp)
-        blend.hold(t[5], t[6], k_ins)
-        blend.move([t[6], t[7]], [k_ins, k_idle])
+        blend.move([t[3], t[4]], [k_hand, k_push])
+        blend.hold(t[4], t[6], k_push)
+        blend.move([t[6], t[7]], [k_push, k_idle])
     del ph
     # sampled on the control grid, derivatives by central differences
     n_steps = round((T + extra_s) / control_dt)
@@ -662,7 +682,8 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         fails.append("states not reached: " + ", ".join(missing))
     err = np.linalg.norm(HP_ - HR_, axis=1) if m_ else np.zeros(0)
     fpk = float(np.linalg.norm(force))
-    pushing = np.linalg.norm(PF_, axis=1) >= 0.5 * fpk if m_ else np.zeros(0, bool)
+    pushing = (np.linalg.norm(PF_, axis=1) >= 0.5 * fpk if fpk > 1e-9 else np.array([x == "push" for x in ST_[:m_]])) \
+        if m_ else np.zeros(0, bool)
     push_err = float(np.max(np.linalg.norm(HP_[pushing] - insert, axis=1))) if pushing.any() else float("nan")
     if not (push_err <= hand_tolerance_m):
         fails.append(f"hand off the insertion point during the push: {push_err * 1000:.0f} mm "
@@ -702,7 +723,9 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         capacity_ratio=dict(zip(names, cap.tolist(), strict=True)), relaxed_steps=relaxed,
         controller_step_s=float(np.median(step_times)) if step_times else float("nan"),
         wall_time_s=time.perf_counter() - t_wall0, real_time_factor=float(m_ * control_dt / wall) if wall > 0 else 0.0,
-        ocra=ocra, keyframes={k.name: k.result.status for k in keys}, dof_names=names, **series_kw)
+        ocra=ocra, keyframes={k.name: f"{k.result.status}, " + ("solver posture" if k.whole_body or k is k_idle
+                                                                 else "standing + arm IK") for k in keys},
+        dof_names=names, **series_kw)
 
 
 def _ocra(model: Any, fsm: TaskMachine, limb: str, t: np.ndarray, q: np.ndarray, tau: np.ndarray,
