@@ -7,6 +7,7 @@ as in ``tests/test_viewer_browser.py``). Timed from just before the process is s
 
 - *listening*: the port accepts a TCP connection;
 - *interactive*: the page's *Alternative* dropdown holds a posture label (``p<k>: ...``);
+- *scene ready*: the selected posture's table is on the page (the scene is sent with it);
 - with ``--scenario`` also *what-if ready* (the *Force [N]* control is on the page) and the
   *what-if re-solve*: from typing a 30 N force into the page to the *solved in* status line.
 
@@ -87,7 +88,7 @@ def _stop(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def open_once(browser, cmd: list[str], port: int, *, what_if: bool) -> dict[str, float]:
+def open_once(browser, cmd: list[str], port: int, *, what_if: bool, bare: bool = False) -> dict[str, float]:
     """Start ``cmd`` (serving ``port``), open the page; the times [s] after the start."""
     from playwright.sync_api import expect
 
@@ -105,6 +106,10 @@ def open_once(browser, cmd: list[str], port: int, *, what_if: bool) -> dict[str,
         expect(dd).to_have_value(LABEL, timeout=30_000)
         t = time.perf_counter()
         out["interactive"], out["browser_part"] = t - t0, t - t_goto
+        if not bare:
+            # the selected posture's table: the viewer has taken over from the quick-start list
+            expect(page.get_by_text("ZMP margin [mm]", exact=False)).to_be_visible(timeout=30_000)
+            out["scene_ready"] = time.perf_counter() - t0
         if what_if:
             force = page.get_by_label("Force [N]")
             force.wait_for(timeout=30_000)
@@ -161,7 +166,7 @@ def main() -> None:
                                   "-o", tmp], port, what_if=True))
                     port = free_port()
                     runs["peer"].append(open_once(browser, [sys.executable, "-c", _BARE, str(port)], port,
-                                                  what_if=False))
+                                                  what_if=False, bare=True))
                     print("  " + " | ".join(f"{k}: " + ", ".join(f"{n} {v:.2f}" for n, v in r[-1].items())
                                             for k, r in runs.items()), flush=True)
             finally:
@@ -176,9 +181,13 @@ def main() -> None:
     figure("viewer", "view_results_listening", med("results", "listening"), "s", "",
            f"bare viser server listening: {med('peer', 'listening'):.2f} s")
     figure("viewer", "view_results_interactive", med("results", "interactive"), "s", "<= 3", peer_s)
+    figure("viewer", "view_results_scene_ready", med("results", "scene_ready"), "s", "",
+           "the selected posture's table on the page")
     figure("viewer", "view_results_scenario_listening", med("results+scenario", "listening"), "s", "",
            f"bare viser server listening: {med('peer', 'listening'):.2f} s")
     figure("viewer", "view_results_scenario_interactive", med("results+scenario", "interactive"), "s", "<= 3", peer_s)
+    figure("viewer", "view_results_scenario_scene_ready", med("results+scenario", "scene_ready"), "s", "",
+           "the selected posture's table on the page")
     figure("viewer", "view_results_browser_part", med("results", "browser_part"), "s", "",
            f"bare viser server, page load to dropdown: {med('peer', 'browser_part'):.2f} s")
     figure("viewer", "view_results_scenario_what_if_ready", med("results+scenario", "what_if_ready"), "s", "",

@@ -401,3 +401,93 @@ def test_validation_series_playback(solved, tmp_path):
             v.show_time(0.0)
     finally:
         v.stop()
+
+
+# ------------------------------------------------------------------ quick start of `dhm-posture view`
+def test_preview_labels_equal_the_viewers_labels(solved):
+    """The quick-start list (JSON only) names the alternatives exactly as the viewer does, and
+    pre-selects the one the viewer selects (best-ranked feasible)."""
+    from dhm_posture.viewer._server import read_preview
+
+    _, postures, folder = solved
+    p = read_preview(folder)
+    alts = load_results(folder)
+    assert p is not None and p.labels == [alternative_label(a) for a in alts]
+    best = postures.feasible[0].id
+    assert p.labels[p.default].startswith(f"{best}: ")
+
+
+def test_preview_of_a_broken_folder_is_none(solved, tmp_path):
+    import shutil
+
+    from dhm_posture.viewer._server import read_preview
+
+    _, _, folder = solved
+    assert read_preview(tmp_path) is None   # no summary.json
+    broken = tmp_path / "broken"
+    shutil.copytree(folder, broken)
+    row = json.loads((broken / "summary.json").read_text())[0]
+    (broken / row["file"]).unlink()
+    assert read_preview(broken) is None
+    with pytest.raises(ViewerError, match="not in"):   # load_results says what is wrong
+        load_results(broken)
+
+
+def test_attach_takes_over_the_preview_and_keeps_the_pick(solved, tmp_path):
+    """The viewer attached to a server showing the preview uses its dropdown (no second one),
+    keeps an alternative picked in the meantime, and clears the loading status."""
+    from dhm_posture.viewer._server import open_server, read_preview
+
+    _, postures, folder = solved
+    server = open_server(free_port())
+    preview = read_preview(folder).show(server)
+    assert "loading" in preview.status.content
+    other = next(a for a in postures.alternatives if a.id != postures.feasible[0].id)
+    preview.dropdown.value = next(lab for lab in preview.labels if lab.startswith(f"{other.id}: "))
+    v = PostureViewer(load_results(folder), output_dir=tmp_path)
+    try:
+        v.attach(server, preview)
+        assert v.server is server and v._gui["dropdown"] is preview.dropdown and v.status == ""
+        assert v.selected == other.id
+        # the taken-over dropdown drives the selection
+        preview.dropdown.value = next(lab for lab in preview.labels if lab.startswith(f"{postures.feasible[0].id}: "))
+        end = time.monotonic() + 5
+        while v.selected != postures.feasible[0].id and time.monotonic() < end:
+            time.sleep(0.02)
+        assert v.selected == postures.feasible[0].id
+    finally:
+        v.stop()
+    with socket.socket() as s:   # stop() stopped the attached server
+        s.bind(("127.0.0.1", server.get_port()))
+
+
+def test_view_command_starts_without_the_solver_stack():
+    """Parsing ``dhm-posture view`` and opening the server needs neither CasADi, SciPy, trimesh,
+    coal nor the other commands' modules (they load after the page is served)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from dhm_posture.cli import _parser_for\n"
+            "import dhm_posture.viewer._server, viser\n"
+            "a = _parser_for(['view', 'x', '--port', '1234']).parse_args(['view', 'x', '--port', '1234'])\n"
+            "assert a.port == 1234 and a._run.__module__ == 'dhm_posture.commands.view'\n"
+            "heavy = [m for m in ('casadi', 'scipy', 'trimesh', 'coal', 'pydantic', 'dhm_posture.commands.solve',"
+            " 'dhm_posture.commands.validate') if m in sys.modules]\n"
+            "print(heavy)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_cli_full_parser_for_help_and_typos(capsys):
+    from dhm_posture.cli import _parser_for
+    from dhm_posture.commands import COMMANDS, load_command
+
+    assert load_command("sweep-report") is not None and load_command("sweep_report") is None
+    assert load_command("nope") is None
+    full = _parser_for(["--help"])
+    sub = next(a for a in full._actions if a.dest == "command")
+    assert len(sub.choices) == len(COMMANDS)
+    with pytest.raises(SystemExit):
+        _parser_for(["vew"]).parse_args(["vew"])
+    assert "invalid choice" in capsys.readouterr().err
