@@ -10,8 +10,12 @@ whose posture file is corrupt, and sends the remaining cases to
   :class:`dask.distributed.LocalCluster` of N single-threaded worker processes.
 
 Both call :func:`dhm_posture.sweep.worker.run_case`; each worker process keeps its manikins with
-their built CasADi problems, so a problem structure is built once per worker. Cases are sent in
-order of manikin (then case order) so that consecutive cases in a worker share its problems.
+their built CasADi problems, so a problem structure is built once per worker and manikin. Building
+the problems of one manikin costs several seconds (the solver's problems are specific to the
+manikin's dimensions), so cases go to workers with *manikin affinity*: the local runner gives each
+worker process the cases of the manikins it has already built and lets an idle worker take
+(steal) cases of another manikin only when none is left for it; on Dask, each manikin's cases are
+submitted with a preferred worker (``allow_other_workers``, so Dask's work stealing balances).
 Results come back to this process, which alone writes the store, one case at a time as it
 finishes. The stored results do not depend on the runner, the number of workers or the order.
 
@@ -27,8 +31,8 @@ import os
 import shutil
 import sys
 import time
-from collections import Counter
-from collections.abc import Callable, Iterator
+from collections import Counter, deque
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -122,51 +126,77 @@ def prepare_run(spec: SweepSpec, out_dir: str | Path, *, spec_text: str | None =
     return run_dir, store
 
 
+class _Slot:
+    """One local worker process (a one-process pool) and the manikins it has built."""
+
+    def __init__(self, ctx: Any) -> None:
+        self.ctx = ctx
+        self.ex = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+        self.owned: list[tuple[Any, ...]] = []
+        self.inflight: dict[Future[CaseOutcome], CasePayload] = {}
+
+    def restart(self) -> None:
+        self.ex.shutdown(wait=False, cancel_futures=True)
+        self.ex = ProcessPoolExecutor(max_workers=1, mp_context=self.ctx)
+
+
+def _pick(slot: _Slot, slots: list[_Slot], groups: dict[tuple[Any, ...], deque[CasePayload]]) -> CasePayload | None:
+    """The next case for ``slot``: from a manikin it has built; else from the largest manikin group no
+    worker has taken; else (work stealing) from the largest group left."""
+    for k in slot.owned:
+        if groups.get(k):
+            return groups[k].popleft()
+    left = [k for k, q in groups.items() if q]
+    if not left:
+        return None
+    taken = {k for s in slots for k in s.owned}
+    free = [k for k in left if k not in taken]
+    k = max(free or left, key=lambda k: len(groups[k]))   # max() keeps the first of equals: case order
+    slot.owned.append(k)
+    return groups[k].popleft()
+
+
 def _local(todo: list[CasePayload], workers: int, on_done: Callable[[CaseOutcome], None]) -> None:
+    """Run the cases on ``workers`` local processes with manikin affinity (see :func:`_pick`)."""
     ctx = multiprocessing.get_context("spawn")
-    queue: Iterator[CasePayload] = iter(todo)
-    retry: list[CasePayload] = []
+    groups: dict[tuple[Any, ...], deque[CasePayload]] = {}
+    for p in sorted(todo, key=lambda p: p.index):
+        groups.setdefault(p.manikin_key, deque()).append(p)
     crashes: Counter[str] = Counter()
-    while True:
-        pending: dict[Future[CaseOutcome], CasePayload] = {}
-        broken = False
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-            _fill(ex, pending, retry, queue, 2 * workers)
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    p = pending.pop(fut)
+    slots = [_Slot(ctx) for _ in range(workers)]
+    try:
+        while True:
+            for slot in slots:
+                while len(slot.inflight) < 2:   # one solving, one queued: the worker never waits for us
+                    p = _pick(slot, slots, groups)
+                    if p is None:
+                        break
+                    slot.inflight[slot.ex.submit(run_case, p)] = p
+            futs = [f for s in slots for f in s.inflight]
+            if not futs:
+                return
+            done, _ = wait(futs, return_when=FIRST_COMPLETED)
+            for slot in slots:
+                broken = False
+                for fut in [f for f in slot.inflight if f in done]:
+                    p = slot.inflight.pop(fut)
                     try:
-                        out = fut.result()
+                        on_done(fut.result())
                     except BrokenProcessPool:
                         broken = True
                         crashes[p.case_id] += 1
                         if crashes[p.case_id] >= MAX_CRASHES:
                             on_done(_crashed(p, crashes[p.case_id]))
                         else:
-                            retry.append(p)
-                        continue
-                    on_done(out)
+                            groups[p.manikin_key].appendleft(p)
                 if broken:
-                    for fut, p in list(pending.items()):
-                        crashes[p.case_id] += 1
-                        retry.append(p)
-                    pending.clear()
-                    break
-                _fill(ex, pending, retry, queue, 2 * workers)
-        if not broken:
-            return
-        retry.sort(key=lambda p: p.index)
-
-
-def _fill(ex: ProcessPoolExecutor, pending: dict[Future[CaseOutcome], CasePayload], retry: list[CasePayload],
-          queue: Iterator[CasePayload], limit: int) -> None:
-    """Submit cases (retries first) until ``limit`` are in flight."""
-    while len(pending) < limit:
-        p = retry.pop(0) if retry else next(queue, None)
-        if p is None:
-            return
-        pending[ex.submit(run_case, p)] = p
+                    for p in slot.inflight.values():
+                        groups[p.manikin_key].appendleft(p)
+                    slot.inflight.clear()
+                    slot.restart()
+    finally:
+        for slot in slots:
+            slot.ex.shutdown(wait=True, cancel_futures=True)
 
 
 def _crashed(p: CasePayload, n: int) -> CaseOutcome:
@@ -206,9 +236,15 @@ def _dask(todo: list[CasePayload], address: str, on_done: Callable[[CaseOutcome]
             cluster.close()
         raise SweepError("--dask", [("", f"cannot connect to the Dask scheduler at {address}: {exc}")]) from None
     try:
-        keys = [f"dhm-sweep-{run_key}-{p.case_id}" for p in todo]
-        futs = client.map(run_case, todo, key=keys, pure=False)
-        by_key = {k: p for k, p in zip(keys, todo, strict=True)}
+        client.wait_for_workers(1, timeout=60)
+        prefer = _assign(todo, list(client.scheduler_info()["workers"]))
+        by_key = {}
+        futs = []
+        for p in sorted(todo, key=lambda p: p.index):
+            key = f"dhm-sweep-{run_key}-{p.case_id}"
+            by_key[key] = p
+            futs.append(client.submit(run_case, p, key=key, pure=False, workers=[prefer[p.manikin_key]],
+                                      allow_other_workers=True))
         for fut in as_completed(futs):
             p = by_key[fut.key]
             try:
@@ -223,6 +259,18 @@ def _dask(todo: list[CasePayload], address: str, on_done: Callable[[CaseOutcome]
         if cluster is not None:
             cluster.close()
     return label
+
+
+def _assign(todo: list[CasePayload], workers: list[str]) -> dict[tuple[Any, ...], str]:
+    """Preferred worker per manikin: largest manikin groups first, each to the least loaded worker."""
+    sizes = Counter(p.manikin_key for p in todo)
+    load = dict.fromkeys(workers, 0)
+    out = {}
+    for k, n in sorted(sizes.items(), key=lambda kv: -kv[1]):
+        w = min(load, key=lambda w: load[w])
+        out[k] = w
+        load[w] += n
+    return out
 
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path = "results/sweeps", *, workers: int | None = None,
@@ -260,8 +308,6 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path = "results/sweeps", *, worker
         done = store.finished(keep)
         todo_cases = [c for c in cases if c.id not in done]
         todo = payloads(spec, todo_cases)
-        # cases of one manikin one after the other: a worker reuses that manikin's built problems
-        todo.sort(key=lambda p: (tuple((x is None, x) for x in p.manikin_key), p.index))
         summary = SweepSummary(run_dir, len(cases), n_skipped=len(done), n_rerun=len(rerun))
         counts = Counter(r for r in _statuses(store) if r in keep)
         bar = tqdm(total=len(cases), initial=len(done), unit="case", desc=spec.name, file=stream or sys.stderr,
