@@ -115,3 +115,26 @@ def test_bad_input_raises() -> None:
         simulate_task(SCENARIO, "insert_06", physics_dt=0.003)
     with pytest.raises(SimulationError, match="scenario"):
         simulate_task(42)
+
+
+def test_simulate_command_writes_the_result(cycle: SimulationResult, tmp_path, monkeypatch, capsys) -> None:
+    """``dhm-posture simulate`` writes the result JSON and prints the summary (the simulation itself
+    is the fixture's: patched in, so the command is tested without a second run)."""
+    import dhm_posture.dynamics.simulate as sim
+    from dhm_posture.cli import main
+
+    seen = {}
+
+    def fake(scenario, variant=None, machine="one_hand", **kw):  # type: ignore[no-untyped-def]
+        seen.update(scenario=Path(scenario), variant=variant, machine=machine, **kw)
+        return cycle
+
+    monkeypatch.setattr(sim, "simulate_task", fake)
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(SCENARIO), "--variant", "insert_06", "-o", str(out)]) == 0
+    assert seen["variant"] == "insert_06" and seen["machine"] == "one_hand" and seen["series"] is True
+    d = json.loads(out.read_text())
+    assert d["completed"] is True and d["ocra"]["risk"] == "Risk" and len(d["t"]) == len(cycle.t)
+    text = capsys.readouterr().out
+    assert "cycle completed" in text and "OCRA" in text and "Risk" in text
+    assert main(["simulate", str(tmp_path / "missing.yaml")]) == 2

@@ -1,18 +1,85 @@
-"""``dhm-posture simulate``: run the insert-fitting task state machine of a scenario in MuJoCo (issue 6). Work in progress: being written this session."""
+"""``dhm-posture simulate``: run one insert-fitting cycle of a scenario in MuJoCo.
+
+The scenario's task gives the working palm, the insertion pose and the push force; the cycle is
+the task state machine of De Magistris et al. sec. 3.7 (``--machine one_hand``, ``two_hand`` or
+``hand_tool``) run from standing by the whole-body QP controller
+(:func:`~dhm_posture.dynamics.simulate.simulate_task`). The result (summary and time series:
+joint angles, torques, contact forces, COM, hand position and tracking error, state names) is
+written as JSON to ``-o OUT`` (default ``simulation_<scenario>[_<variant>]_<machine>.json`` in the
+current folder); a summary is printed. An incomplete cycle is a normal result (exit status 0);
+bad input exits with 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
 
 from dhm_posture.errors import DhmPostureError
+from dhm_posture.solve.result import json_safe
 
 NAME = "simulate"
-HELP = "run the insert-fitting task state machine of a scenario in MuJoCo (issue 6) [in progress]"
+HELP = "run the insert-fitting task state machine of a scenario in MuJoCo and write the result JSON"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("args", nargs="*")
+    p.add_argument("scenario", type=Path, help="scenario file (YAML)")
+    p.add_argument("--variant", default=None, help="variant of the scenario (e.g. insert_06)")
+    p.add_argument("--machine", default="one_hand", choices=("one_hand", "two_hand", "hand_tool"),
+                   help="task state machine (default one_hand)")
+    p.add_argument("-o", "--output", type=Path, default=None,
+                   help="result JSON file (default simulation_<scenario>[_<variant>]_<machine>.json)")
+    p.add_argument("--no-series", action="store_true", help="write the summary only (no time series)")
+
+
+def _fmt(v: Any, scale: float = 1.0, digits: int = 1) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{float(v) * scale:.{digits}f}"
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """A few lines: verdict, tracking, torques, OCRA, timing (from :meth:`SimulationResult.summary`)."""
+    head = f"{s['scenario']}" + (f"/{s['variant']}" if s.get("variant") else "") + f"  [{s['machine']}]"
+    verdict = "cycle completed" if s["completed"] else f"cycle NOT completed: {s['reason']}"
+    limb = s["limb"]
+    wf = s["wrist_torques"].get(f"{limb}_wrist_flexion", {})
+    o = s.get("ocra") or {}
+    lines = [
+        head,
+        f"  {verdict}",
+        f"  states: {' > '.join(s['states_reached'])}",
+        (f"  push force {s['push_force_n']} N; palm off the insertion point during the push "
+        f"{_fmt(s['push_hand_error_m'], 1000)} mm; largest tracking error {_fmt(s['max_hand_error_m'], 1000)} mm"),
+        f"  COM drop {_fmt(s['pelvis_drop_m'], 1000)} mm, horizontal COM excursion {_fmt(s['com_drift_m'], 1000)} mm",
+        (f"  peak {limb}_elbow_flexion torque {_fmt(s['peak_elbow_flexion_torque_nm'])} N m; "
+        f"{limb}_wrist_flexion {_fmt(wf.get('max_nm'))} / {_fmt(wf.get('min_nm'))} N m "
+        f"(capacity {_fmt(wf.get('capacity_pos_nm'))} / -{_fmt(wf.get('capacity_neg_nm'))})"),
+        f"  OCRA ({o.get('limb', '-')}): index {_fmt(o.get('index'), 1.0, 2)} -> {o.get('risk', '-')}",
+        (f"  control step median {_fmt(s['controller_step_s'], 1000, 2)} ms; loop {_fmt(s['real_time_factor'], 1.0, 2)}x "
+        f"real time; total {_fmt(s['wall_time_s'], 1.0, 1)} s"),
+    ]
+    return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
-    raise DhmPostureError("dhm-posture simulate: not available yet (in progress)")
+    from dhm_posture.dynamics.simulate import simulate_task
+
+    if not args.scenario.is_file():
+        raise DhmPostureError(f"{args.scenario}: no such scenario file; give a scenario YAML (see environments/)")
+    r = simulate_task(args.scenario, args.variant, args.machine, series=not args.no_series)
+    out = args.output
+    if out is None:
+        stem = r.scenario + (f"_{r.variant}" if r.variant else "")
+        out = Path(f"simulation_{stem}_{r.machine}.json")
+    data = r.summary() if args.no_series else r.to_dict()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(json.dumps(json_safe(data), indent=1, allow_nan=False))
+    tmp.replace(out)
+    print(format_summary(r.summary()))
+    print(f"result written to {out}")
+    return 0
