@@ -212,7 +212,7 @@ class SweepStore:
             atomic_write(self.run_dir / file, data)
             sha = hashlib.sha256(data).hexdigest()
         row: dict[str, Any] = {"case_id": out.case_id, "idx": out.index, "case_key": out.key,
-                               "factors": json.dumps(out.values, sort_keys=True)}
+                               "factors": json.dumps(out.values)}
         for n, c in zip(self.factor_names, self.factor_columns, strict=True):
             row[c] = factor_cell(self.spec, n, out.values[n])
         row.update(status=out.status, reason=out.reason, reason_code=out.reason_code,
