@@ -209,3 +209,16 @@ def test_dry_run_lists_cases(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     out = capsys.readouterr().out
     assert "12 cases (grid)" in out and "c00011" in out and "manikin=95M" in out
     assert math.isclose(len([ln for ln in out.splitlines() if ln.startswith("  c")]), 12)
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--dask", "foo"], ["--dask", "tcp://HOST:PORT", "local:N"]),
+    (["--dask", "local:x"], ["--dask", "local:N"]),
+    (["--workers", "0"], ["--workers", ">= 1"]),
+])
+def test_bad_runner_options(tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str],
+                            words: list[str]) -> None:
+    assert main(["sweep", str(SWEEPS / "small_free_reach.yaml"), "-o", str(tmp_path), "--quiet", *args]) == 2
+    err = capsys.readouterr().err
+    assert all(w in err for w in words), err
+    assert not list(tmp_path.iterdir())   # checked before anything is written

@@ -204,14 +204,13 @@ def _crashed(p: CasePayload, n: int) -> CaseOutcome:
                        reason=f"the worker process died {n} times while this case was being solved")
 
 
-def _dask(todo: list[CasePayload], address: str, on_done: Callable[[CaseOutcome], None], run_key: str) -> str:
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed  # optional, heavy
-    except ImportError:
-        raise DhmPostureError("--dask needs dask.distributed: pip install 'dask[distributed]'") from None
-    import logging
+def parse_dask(address: str) -> int | None:
+    """Check a ``--dask`` address: the number of workers of ``local`` / ``local:N``, None for a scheduler
+    address (``tcp://HOST:PORT``, ``tls://``...).
 
-    cluster = None
+    Raises:
+        SweepError: neither form.
+    """
     if address == "local" or address.startswith("local:"):
         n_text = address.partition(":")[2]
         try:
@@ -221,14 +220,28 @@ def _dask(todo: list[CasePayload], address: str, on_done: Callable[[CaseOutcome]
                 from None
         if n < 1:
             raise SweepError("--dask", [("", f"{address!r}: N must be >= 1")])
+        return n
+    if address.startswith(("tcp://", "tls://", "ws://", "wss://", "inproc://", "ucx://")):
+        return None
+    raise SweepError("--dask", [("", (f"{address!r}: give a scheduler address tcp://HOST:PORT, or local / "
+                                      "local:N to start a local cluster"))])
+
+
+def _dask(todo: list[CasePayload], address: str, on_done: Callable[[CaseOutcome], None], run_key: str) -> str:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed  # optional, heavy
+    except ImportError:
+        raise DhmPostureError("--dask needs dask.distributed: pip install 'dask[distributed]'") from None
+    import logging
+
+    cluster = None
+    n = parse_dask(address)
+    if n is not None:
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=logging.ERROR)
         label = f"dask:local:{n}"
-    elif address.startswith(("tcp://", "tls://", "ws://", "wss://", "inproc://")):
-        label = f"dask:{address}"
     else:
-        raise SweepError("--dask", [("", (f"{address!r}: give a scheduler address tcp://HOST:PORT, or local / "
-                                          "local:N to start a local cluster"))])
+        label = f"dask:{address}"
     try:
         client = Client(cluster if cluster is not None else address, timeout=30)
     except OSError as exc:
@@ -300,6 +313,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path = "results/sweeps", *, worker
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise SweepError("--workers", [("", f"workers={workers!r} must be an integer >= 1")])
     n_workers = workers or default_workers()
+    if dask is not None:
+        parse_dask(dask)
     cases = generate_cases(spec)
     run_dir, store = prepare_run(spec, out_dir, spec_text=spec_text)
     try:
