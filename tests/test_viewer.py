@@ -491,3 +491,10 @@ def test_cli_full_parser_for_help_and_typos(capsys):
     with pytest.raises(SystemExit):
         _parser_for(["vew"]).parse_args(["vew"])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_cli_view_missing_scenario_is_an_error_before_serving(solved, tmp_path, capsys):
+    _, _, folder = solved
+    assert main(["view", str(folder), "--scenario", str(tmp_path / "nope.yaml"), "--port", str(free_port())]) == 2
+    out = capsys.readouterr()
+    assert "nope.yaml" in out.err and "viewer on" not in out.out

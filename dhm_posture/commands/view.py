@@ -42,7 +42,8 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
 
     src: Path = args.source
     if src.is_dir():
-        preview = read_preview(src)
+        # a missing --scenario file is reported before serving (the old path below)
+        preview = read_preview(src) if args.scenario is None or args.scenario.is_file() else None
     elif src.is_file():
         if args.scenario is not None:
             raise ViewerError(f"--scenario is only for a results folder; {src} is already a scenario file")
@@ -50,19 +51,19 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
     else:
         raise ViewerError(f"{src} is neither a scenario file nor a results folder")
     env_map = bool(getattr(args, "environment_map", False))
-    server = _load = None
+    server = loaded = None
     if preview is not None:   # quick start: serve and list the alternatives first, then load
         server = open_server(args.port, args.host, environment_map=env_map)
         preview.show(server)
     else:
-        _load = _build(args, None, None, env_map)   # errors (bad folder, bad scenario) before serving
+        loaded = _build(args, None, None, env_map)   # errors (bad folder, bad scenario) before serving
     viewer = None
     try:   # the announcement inside: a Ctrl-C right after it still stops cleanly
         if server is not None:
             print(f"viewer on http://{args.host}:{int(server.get_port())} (Ctrl-C to stop)", flush=True)
             viewer = _build(args, server, preview, env_map)
         else:
-            viewer = _load
+            viewer = loaded
             viewer.start(args.port, host=args.host)
             print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
         while stop_event is None or not stop_event.is_set():
