@@ -12,6 +12,7 @@ case run again. Failed and infeasible cases are recorded with their reason; bad 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from dhm_posture.sweep.runner import run_sweep
@@ -49,8 +50,13 @@ def run(args: argparse.Namespace) -> int:
         for c in cases:
             print(f"  {c.id}  " + ", ".join(f"{k}={v}" for k, v in c.values.items()))
         return 0
-    s = run_sweep(spec, args.out, workers=args.workers, dask=args.dask, progress=not args.quiet,
-                  retry_errors=args.retry_errors)
+    try:
+        s = run_sweep(spec, args.out, workers=args.workers, dask=args.dask, progress=not args.quiet,
+                      retry_errors=args.retry_errors)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the finished cases are stored in {run_dir}; run the same command again to "
+              "resume", file=sys.stderr)
+        return 130
     meta, rows = read_run(s.run_dir)
     text = format_summary(rows, factors_of(meta), report=spec.report.model_dump())
     (s.run_dir / "summary.txt").write_text(text + "\n")
