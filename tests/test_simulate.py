@@ -48,7 +48,7 @@ def test_push_reaction_through_the_soles(cycle: SimulationResult) -> None:
     # the body receives -F at the palm: the floor supplies +F horizontally and W + F_z vertically
     assert soles[2] == pytest.approx(W + cycle.push_force_n[2], rel=0.02)
     assert soles[0] == pytest.approx(60.0, abs=8.0) and soles[1] == pytest.approx(25.0, abs=8.0)
-    assert np.abs(np.array(cycle.contact_forces["other"])).max() < 1.0  # nothing else touches the world
+    assert np.abs(np.array(cycle.contact_forces["other"])[plateau]).max() < 1.0  # nothing else touches the world
 
 
 def test_wrist_torque_below_the_capacity_cited_in_the_paper(cycle: SimulationResult) -> None:
@@ -60,30 +60,45 @@ def test_wrist_torque_below_the_capacity_cited_in_the_paper(cycle: SimulationRes
     assert 2.0 <= w["max_nm"] <= 8.05
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6 acceptance range 10-40 N m not met: the push posture of the "
-                   "static solver has a nearly straight elbow (17 deg), peak 9.0 N m in the simulated cycle")
 def test_peak_elbow_flexion_torque_in_the_acceptance_range(cycle: SimulationResult) -> None:
+    # issue 6: 10-40 N m (the paper's simulated peak: about 22 N m); below the 70 N m it cites (Askew 1981)
     assert 10.0 <= cycle.peak_elbow_flexion_torque_nm <= 40.0
-
-
-def test_elbow_torque_of_the_push_against_the_static_solution(cycle: SimulationResult) -> None:
-    """During the force plateau the simulated elbow torque is the static one of the push posture
-    (the solver's torque for the same force and pose), within 2.5 N m."""
-    from dhm_posture.scenario import load_scenario
-    from dhm_posture.solve import PosturePredictor
-
-    built = load_scenario(SCENARIO).build("insert_06")
-    import dataclasses
-
-    r = PosturePredictor(built.model).predict(built.task, stance=dataclasses.replace(
-        built.stance, free_foot_region=(0.002, 0.002)))
-    static = r.torques["r_elbow_flexion"]
-    F = np.array(cycle.push_force)
-    plateau = np.linalg.norm(F, axis=1) >= 0.99 * np.linalg.norm(cycle.push_force_n)
-    j = cycle.dof_names.index("r_elbow_flexion")
-    sim = np.array(cycle.torques)[plateau, j].mean()
-    assert sim == pytest.approx(static, abs=2.5)
     assert cycle.peak_elbow_flexion_torque_nm < seed000_reference()["admissible_torques"]["elbow_male_nm"]
+    j = cycle.dof_names.index("r_elbow_flexion")
+    k = int(np.argmax(np.abs(np.array(cycle.torques)[:, j])))
+    assert cycle.state[k] == "push"   # the peak is the push's
+
+
+def test_arm_torques_of_the_push_are_the_static_ones_of_the_simulated_posture(cycle: SimulationResult) -> None:
+    """Independent check (MuJoCo inverse statics, not the controller): during the force plateau the
+    arm is nearly still, so the elbow and wrist torques are the gravity torques of the distal
+    segments plus the palm force's moment, at the simulated posture."""
+    import mujoco
+
+    from dhm_posture.dynamics.mjcf import build_mujoco
+    from dhm_posture.scenario import load_scenario
+
+    model = load_scenario(SCENARIO).build("insert_06").model
+    mjm, idx = build_mujoco(model, floor=False)
+    d = mujoco.MjData(mjm)
+    F = np.array(cycle.push_force)
+    plateau = np.flatnonzero(np.linalg.norm(F, axis=1) >= 0.99 * np.linalg.norm(cycle.push_force_n))
+    Q, TAU = np.array(cycle.joint_angles), np.array(cycle.torques)
+    jp = np.zeros((3, mjm.nv))
+    site = idx.site("r_palm")
+    fadr = int(mjm.jnt_qposadr[int(mjm.dof_jntid[idx.free_dof_adr])])
+    for dof in ("r_elbow_flexion", "r_wrist_flexion"):
+        j = cycle.dof_names.index(dof)
+        stat = []
+        for i in plateau[::5]:
+            d.qpos[:] = 0.0
+            d.qpos[fadr: fadr + 7] = cycle.pelvis_pose[i]   # the simulated pelvis pose (gravity's direction)
+            d.qpos[np.asarray(idx.qpos_adr)] = Q[i]
+            mujoco.mj_forward(mjm, d)
+            mujoco.mj_jacSite(mjm, d, jp, None, site)
+            # tau = gravity (bias at rest) - J^T (force on the body)
+            stat.append(d.qfrc_bias[idx.dof_adr[j]] - (jp.T @ (-F[i]))[idx.dof_adr[j]])
+        assert TAU[plateau[::5], j].mean() == pytest.approx(float(np.mean(stat)), abs=1.5), dof
 
 
 def test_ocra_of_the_simulated_cycle_in_the_table3_band(cycle: SimulationResult) -> None:

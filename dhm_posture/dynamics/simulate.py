@@ -130,7 +130,8 @@ class SimulationResult:
             (applied), com [m]: (steps x n) series; contact_forces: per sole, (steps x 3) [N]
             measured in MuJoCo, plus ``other`` (every other body-world contact, summed);
             hand_position, hand_reference: working palm (steps x 3) [m]; hand_error_m: their
-            distance [m]; push_force: the applied push force (steps x 3) [N].
+            distance [m]; push_force: the applied push force (steps x 3) [N]; pelvis_pose: the
+            pelvis position [m] and orientation quaternion (w, x, y, z) (steps x 7).
     """
 
     scenario: str
@@ -171,9 +172,10 @@ class SimulationResult:
     hand_reference: list[list[float]] = field(default_factory=list)
     hand_error_m: list[float] = field(default_factory=list)
     push_force: list[list[float]] = field(default_factory=list)
+    pelvis_pose: list[list[float]] = field(default_factory=list)
 
     _SERIES = ("t", "state", "joint_angles", "torques", "com", "contact_forces", "hand_position",
-               "hand_reference", "hand_error_m", "push_force")
+               "hand_reference", "hand_error_m", "push_force", "pelvis_pose")
 
     def summary(self) -> dict[str, Any]:
         """The figures without the time series (JSON-compatible)."""
@@ -476,13 +478,31 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         feet = _sole_poses(model, k.result, sole_sites)
         same = all(np.linalg.norm(feet[s][:3, 3] - feet0[s][:3, 3]) < 0.005 and
                    np.linalg.norm(rotation_error(feet0[s][:3, :3], feet[s][:3, :3])) < math.radians(3) for s in feet)
-        if same and k.result.feasible:   # the solver's whole-body posture (it may lean), feet where they are
-            k.qpos = idx.qpos(model, _q(k.result, model), root="pelvis", T_root=_frame(k.result, "pelvis"),
-                              nq=mjm.nq)
+        qk = None
+        if k.result.feasible:   # the solver's whole-body posture (it may lean into a push)
+            qk = idx.qpos(model, _q(k.result, model), root="pelvis", T_root=_frame(k.result, "pelvis"), nq=mjm.nq)
+            if not same:   # it turned or moved the free foot a little: put that foot back by its leg's IK
+                moved = [s for s in feet if np.linalg.norm(feet[s][:3, 3] - feet0[s][:3, 3]) >= 1e-4 or
+                         np.linalg.norm(rotation_error(feet0[s][:3, :3], feet[s][:3, :3])) >= 1e-3]
+                leg = [i for i, nm in enumerate(names) if any(nm.startswith(f"{s[0]}_{j}") for s in moved
+                                                              for j in ("hip", "knee", "ankle"))]
+                qk = _ik_key(mjm, idx, model, qk, qk[np.asarray(idx.qpos_adr, int)], leg,
+                             {s: feet0[s] for s in moved}, start=qk)
+                dk = mujoco.MjData(mjm)
+                dk.qpos[:] = qk
+                mujoco.mj_kinematics(mjm, dk)
+                for s in moved:
+                    sid = idx.site(s)
+                    if (np.linalg.norm(dk.site_xpos[sid] - feet0[s][:3, 3]) > 0.003 or np.linalg.norm(
+                            rotation_error(feet0[s][:3, :3], dk.site_xmat[sid].reshape(3, 3))) > math.radians(2)):
+                        qk = None
+                        break
+        if qk is not None:   # feet where they are
+            k.qpos = qk
             if k.qpos[fadr + 3: fadr + 7] @ k_idle.qpos[fadr + 3: fadr + 7] < 0:
                 k.qpos[fadr + 3: fadr + 7] *= -1.0
             k.whole_body = True
-        else:   # the solver turned the free foot: the standing posture with the arms moved instead
+        else:   # no such posture: the standing posture with the arms moved instead
             k.qpos = _ik_key(mjm, idx, model, k_idle.qpos, _q(k.result, model), free,
                              {s: k.palm[s] for s in k.targets})
             k.soles = k_idle.soles
@@ -605,6 +625,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     HP_ = np.zeros((n_steps, 3))
     HR_ = np.zeros((n_steps, 3))
     PF_ = np.zeros((n_steps, 3))
+    PP_ = np.zeros((n_steps, 7))
     ST_: list[str] = []
     reached: list[str] = []
     step_times = []
@@ -645,6 +666,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         HP_[i] = d.site_xpos[sites[limb]]
         HR_[i] = lr.position
         PF_[i] = forces[limb]
+        PP_[i] = d.qpos[fadr: fadr + 7]
         ST_.append(lr.state)
         for c_i in range(d.ncon):
             con = d.contact[c_i]
@@ -664,7 +686,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
             break
     wall = time.perf_counter() - t_loop
     m_ = k_done
-    T_, Q_, TAU_, COM_, HP_, HR_, PF_ = (a[:m_] for a in (T_, Q_, TAU_, COM_, HP_, HR_, PF_))
+    T_, Q_, TAU_, COM_, HP_, HR_, PF_, PP_ = (a[:m_] for a in (T_, Q_, TAU_, COM_, HP_, HR_, PF_, PP_))
     CF_ = {s: v[:m_] for s, v in CF_.items()}
     # ---- figures
     fails: list[str] = []
@@ -710,7 +732,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         series_kw = {"t": T_.tolist(), "state": ST_[:m_], "joint_angles": Q_.tolist(), "torques": TAU_.tolist(),
                      "com": COM_.tolist(), "contact_forces": {s: v.tolist() for s, v in CF_.items()},
                      "hand_position": HP_.tolist(), "hand_reference": HR_.tolist(), "hand_error_m": err.tolist(),
-                     "push_force": PF_.tolist()}
+                     "push_force": PF_.tolist(), "pelvis_pose": PP_.tolist()}
     del names_seen
     return SimulationResult(
         scenario=built.name, variant=built.variant, machine=machine, completed=not fails, reason="; ".join(fails),
