@@ -144,3 +144,94 @@ def test_bad_input_raises(male: HumanModel, push: PostureResult) -> None:
         ControllerWeights(com=-1.0)
     with pytest.raises(ControllerError, match="solver"):
         WholeBodyController(mjm, idx, ctrl.contacts, ctrl.ref, solver="cplexx")
+
+
+def _moving_reference(ctrl: WholeBodyController, d, **kw) -> ControlReference:
+    r = ctrl.ref
+    return ControlReference(qpos=r.qpos, com=r.com, thorax_rotation=r.thorax_rotation,
+                            head_rotation=r.head_rotation, end_effectors=kw.pop("end_effectors", r.end_effectors),
+                            support_forces=r.support_forces, torques=r.torques, **kw)
+
+
+def test_feedforward_plans_the_reference_hand_acceleration(male: HumanModel, push: PostureResult) -> None:
+    """At rest, a reference hand acceleration is what the feedforward QP plans for the hand
+    (J qdd = a_ref, checked with MuJoCo's Jacobian), and the hold plans none."""
+    _, idx, d, ctrl, _ = _setup(male, push)
+    site = idx.site("r_palm")
+    jp, jr = np.zeros((3, ctrl.nv)), np.zeros((3, ctrl.nv))
+    mujoco.mj_jacSite(ctrl.m, d, jp, jr, site)
+    hold = ctrl.step(d)
+    assert np.linalg.norm(jp @ hold.qdd) <= 1e-6
+    e0 = ctrl.ref.end_effectors[0]
+    a_ref = np.array([0.0, -1.0, 2.0])   # [m/s^2]: sideways and up
+    e = EndEffectorTarget(e0.site, e0.position, e0.rotation, e0.force, e0.moment, acceleration=a_ref)
+    ctrl.set_reference(_moving_reference(ctrl, d, end_effectors=(e,)))
+    st = ctrl.step(d)
+    a = jp @ st.qdd
+    assert np.linalg.norm(a - a_ref) <= 0.05 * np.linalg.norm(a_ref)
+    assert np.linalg.norm(jr @ st.qdd) <= 0.05   # orientation held [rad/s^2]
+    # the torques change by the arm's inertial load only: the dynamics still hold (feet do not slide)
+    assert st.forces.sum(axis=0)[2] == pytest.approx(male.total_mass * 9.81, rel=0.05)
+
+
+def test_feedback_is_silent_when_the_state_follows_a_moving_reference(male: HumanModel, push: PostureResult) -> None:
+    """A target already met changes nothing: the arm moves with exactly the reference velocities
+    (hand, COM, joints) at zero pose error, so every PD wrench and the posture torque vanish."""
+    _, idx, d, ctrl, _ = _setup(male, push)
+    rng = np.random.default_rng(3)
+    arm = [idx.dof_adr[i] for i, n in enumerate(male.dof_names) if n.startswith(("r_shoulder", "r_elbow", "r_wrist"))]
+    d.qvel[:] = 0.0
+    d.qvel[arm] = rng.normal(0, 0.5, len(arm))
+    mujoco.mj_forward(ctrl.m, d)
+    site = idx.site("r_palm")
+    jp, jr = np.zeros((3, ctrl.nv)), np.zeros((3, ctrl.nv))
+    mujoco.mj_jacSite(ctrl.m, d, jp, jr, site)
+    jc = np.zeros((3, ctrl.nv))
+    mujoco.mj_jacSubtreeCom(ctrl.m, d, jc, idx.body("pelvis"))
+    e0 = ctrl.ref.end_effectors[0]
+    e = EndEffectorTarget(e0.site, d.site_xpos[site].copy(), d.site_xmat[site].reshape(3, 3).copy(), e0.force,
+                          e0.moment, velocity=jp @ d.qvel, angular_velocity=jr @ d.qvel)
+    ref = _moving_reference(ctrl, d, end_effectors=(e,), com_velocity=jc @ d.qvel,
+                            joint_velocity=d.qvel[idx.dof_adr].copy())
+    ref = ControlReference(qpos=d.qpos.copy(), com=d.subtree_com[idx.body("pelvis")].copy(),
+                           thorax_rotation=ref.thorax_rotation, head_rotation=ref.head_rotation,
+                           end_effectors=ref.end_effectors, support_forces=ref.support_forces, torques=ref.torques,
+                           com_velocity=ref.com_velocity, joint_velocity=ref.joint_velocity)
+    ctrl.set_reference(ref)
+    st = ctrl.step(d)
+    assert np.abs(st.tau_fb).max() <= 1e-6
+    # the same motion against a hold reference is damped: the feedback is not silent
+    ctrl.set_reference(_moving_reference(ctrl, d, end_effectors=(EndEffectorTarget(
+        e.site, e.position, e.rotation, e.force, e.moment),)))
+    assert np.abs(ctrl.step(d).tau_fb).max() > 0.1
+
+
+def test_set_reference_checks_the_end_effectors(male: HumanModel, push: PostureResult) -> None:
+    _, _, d, ctrl, _ = _setup(male, push)
+    with pytest.raises(ControllerError, match="end_effectors"):
+        ctrl.set_reference(_moving_reference(ctrl, d, end_effectors=()))
+    with pytest.raises(ControllerError, match="ControlReference"):
+        ctrl.set_reference("hold")  # type: ignore[arg-type]
+
+
+def test_set_contacts_adds_a_point_and_keeps_the_anchors(male: HumanModel, push: PostureResult) -> None:
+    """A palm put on a support between two states: a new contact point (anchored where it is at
+    the next step), the sole points keep their anchors, the QPs of each set size are cached."""
+    _, idx, d, ctrl, _ = _setup(male, push)
+    ctrl.step(d)
+    feet = ctrl.contacts
+    p0 = ctrl.p0.copy()
+    qp_feet = ctrl.qp_ff
+    d.qpos[idx.free_dof_adr] += 0.001   # the body moved a little since the anchoring (x of the pelvis)
+    mujoco.mj_forward(ctrl.m, d)
+    palm = ContactPoint("r_palm", idx.body("r_hand"), np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5)
+    ctrl.set_contacts([*feet, palm])
+    assert ctrl.npt == len(feet) + 1 and ctrl.nff == ctrl.nv + 3 * ctrl.npt and ctrl.qp_ff is not qp_feet
+    st = ctrl.step(d)
+    assert st.forces.shape == (len(feet) + 1, 3)
+    assert np.array_equal(ctrl.p0[:len(feet)], p0)                       # kept
+    assert np.allclose(ctrl.p0[-1], d.xpos[idx.body("r_hand")], atol=1e-12)   # anchored at the step
+    ctrl.set_contacts(feet)
+    assert ctrl.qp_ff is qp_feet and np.array_equal(ctrl.p0, p0)
+    with pytest.raises(ControllerError, match="ContactPoint"):
+        ctrl.set_contacts(["r_sole"])  # type: ignore[list-item]
