@@ -131,13 +131,32 @@ class _Slot:
 
     def __init__(self, ctx: Any) -> None:
         self.ctx = ctx
-        self.ex = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+        self.ex = self._pool()
         self.owned: list[tuple[Any, ...]] = []
         self.inflight: dict[Future[CaseOutcome], CasePayload] = {}
 
+    def _pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=1, mp_context=self.ctx, initializer=_ignore_sigint)
+
     def restart(self) -> None:
         self.ex.shutdown(wait=False, cancel_futures=True)
-        self.ex = ProcessPoolExecutor(max_workers=1, mp_context=self.ctx)
+        self.ex = self._pool()
+
+    def kill(self) -> None:
+        """Stop the worker now (Ctrl-C): its case in flight is dropped, not stored."""
+        # the executor has no public way to stop a running call; its processes are in _processes
+        procs = list((getattr(self.ex, "_processes", None) or {}).values())
+        for proc in procs:
+            proc.terminate()
+        self.ex.shutdown(wait=False, cancel_futures=True)
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C goes to the sweep process only. CasADi turns a SIGINT during a solve
+    into a normal "stopped" return, which would otherwise be stored as that case's (wrong) result."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _pick(slot: _Slot, slots: list[_Slot], groups: dict[tuple[Any, ...], deque[CasePayload]]) -> CasePayload | None:
@@ -174,7 +193,7 @@ def _local(todo: list[CasePayload], workers: int, on_done: Callable[[CaseOutcome
                     slot.inflight[slot.ex.submit(run_case, p)] = p
             futs = [f for s in slots for f in s.inflight]
             if not futs:
-                return
+                break
             done, _ = wait(futs, return_when=FIRST_COMPLETED)
             for slot in slots:
                 broken = False
@@ -194,9 +213,12 @@ def _local(todo: list[CasePayload], workers: int, on_done: Callable[[CaseOutcome
                         groups[p.manikin_key].appendleft(p)
                     slot.inflight.clear()
                     slot.restart()
-    finally:
+    except BaseException:
         for slot in slots:
-            slot.ex.shutdown(wait=True, cancel_futures=True)
+            slot.kill()
+        raise
+    for slot in slots:
+        slot.ex.shutdown(wait=True)
 
 
 def _crashed(p: CasePayload, n: int) -> CaseOutcome:
