@@ -8,7 +8,10 @@ of a 4 s hold (model build included). Peer in the same run: MuJoCo's own ``mj_st
 same model (5 physics steps of 2 ms per 10 ms control step). Also timed: the CasADi conic
 plugins on one feedforward and one feedback QP of the hold (the fallback when the active-set
 step does not settle a QP), and a palm-supported hold whose palm force stays at the friction
-limit (the fallback runs more often there).
+limit (the fallback runs more often there). And the 4 s insert-fitting cycle of scenario (e)
+(:func:`~dhm_posture.dynamics.simulate.simulate_task`, one-hand machine, 3.89 s cycle + 0.11 s):
+median over 3 runs of its wall time (static key postures, reference build and the simulation
+loop), of the loop alone (its real-time factor) and of its control steps.
 
 Goals (issue 6): one control step <= 2 ms median, i.e. >= 5x faster than real time at 100 Hz.
 
@@ -30,12 +33,22 @@ from _common import figure, machine, time_per_call
 from dhm_posture import HumanModel
 from dhm_posture.contact import PlanarRegion
 from dhm_posture.dynamics import controller as C
+from dhm_posture.dynamics.simulate import simulate_task
 from dhm_posture.dynamics.validate import validate
 from dhm_posture.solve import PosturePredictor, SupportContact, Target, Task
 
 PUSH = Task("r_palm", Target([0.65, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0])
 LIFT = Task("r_palm", Target([0.65, -0.25, 1.0], z_axis=[0, 0, 1]), force=[0, 0, 200])
 TABLE = PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (0.6, 0.6), mu=0.5)
+INSERT = Path(__file__).parent.parent / "environments" / "e_insert_fitting.yaml"
+
+
+def _cycle() -> tuple[float, float, float, float, bool]:
+    """``(wall of simulate_task [s], loop wall [s], control step median [s], simulated [s], completed)``."""
+    t = time.perf_counter()
+    r = simulate_task(INSERT, "insert_06", machine="one_hand", series=False)
+    wall = time.perf_counter() - t
+    return wall, r.duration_s / r.real_time_factor, r.controller_step_s, r.duration_s, r.completed
 
 
 def _hold_steps(model: HumanModel, result, hold_s: float) -> tuple[list[float], float, object]:
@@ -152,6 +165,13 @@ def main() -> None:
     print(f"peer: mj_step (2 ms, elliptic, noslip 5)       {mj * 1e6:7.1f} us; 5 per control step = "
           f"{5 * mj * 1e3:.3f} ms")
     print(f"ratio control step / 5 mj_step                 {step / (5 * mj):7.2f}")
+    cycles = [_cycle() for _ in range(3)]
+    cwall = float(np.median([c[0] for c in cycles]))
+    cloop = float(np.median([c[1] for c in cycles]))
+    cstep = float(np.median([c[2] for c in cycles]))
+    csim = cycles[0][3]
+    print(f"4 s insert-fitting cycle (simulate_task)      {cwall:7.3f} s   loop {cloop:.3f} s = {csim / cloop:.2f}x "
+          f"real time; control step {cstep * 1e3:.3f} ms; completed {all(c[4] for c in cycles)}")
     qps = _qp_plugins(model, push)
     for name, (tff, tfb) in qps.items():
         print(f"QP {name:16s} ff {tff * 1e3:7.3f} ms   fb {tfb * 1e3:7.3f} ms")
@@ -159,6 +179,10 @@ def main() -> None:
     figure("controller", "control_step_p90_ms", p90 * 1e3, "ms", "", "")
     figure("controller", "control_step_supported_lift_ms", lstep * 1e3, "ms", "", "")
     figure("controller", "hold_4s_s", hold, "s", "<= 0.8 (>= 5x real time)", "")
+    figure("controller", "insert_cycle_4s_s", cwall, "s", "", "")
+    figure("controller", "insert_cycle_loop_s", cloop, "s", "", "")
+    figure("controller", "insert_cycle_real_time_factor", csim / cloop, "x", ">= 1 (paper: 1/1.5)", "")
+    figure("controller", "insert_cycle_control_step_ms", cstep * 1e3, "ms", "<= 2", "")
     figure("controller", "mj_step_us", mj * 1e6, "us", "", "self")
     figure("controller", "ratio_step_over_5_mj_step", step / (5 * mj), "x", "", "mj_step")
     for name, (tff, tfb) in qps.items():

@@ -13,13 +13,19 @@ References (what the controller tracks each control step):
   velocities, :mod:`~dhm_posture.dynamics.trajectory`), and during the push its force ramp as the
   feedforward wrench;
 * the joint posture (sec. 3.3 item 3; the paper holds one reference posture, we move it, since
-  an arms-down posture fights every reach): static postures of the solver at the key poses --
-  standing (no task), the reach's via point, the pick, the insertion point without and with the
-  push force -- joined by minimum-jerk segments with the hand's passage times; during the push it
-  follows the force ramp from the no-force to the force posture. The pelvis pose, the COM, the
-  thorax and head orientations, the reference torques (gravity-compensation objective) and the
-  sole forces are those of the same blend; velocities and accelerations by central differences on
-  the control grid;
+  an arms-down posture fights every reach): whole-body static postures of the solver at the key
+  poses -- standing (no task), the reach's via point, the pick, and the insertion point with the
+  push force -- with the free foot of the stance pinned at its neutral place (a 2 mm region; when
+  the solver still turns that foot, its leg is put back by IK; when that fails, the key posture is
+  the standing one with the arms moved by IK). They are joined by minimum-jerk segments with the
+  hand's passage times: the body takes the push posture (leaning into the force) during Position
+  and holds it through Push and Release. On top of that blend, the arms follow the hand reference
+  exactly: damped-least-squares IK of the machine's hand poses at every control step (warm-started,
+  null space drawn toward the blend), so the posture task never fights the hand task. The COM and
+  the thorax and head orientations are those of this joint reference (forward kinematics); its
+  velocities and accelerations come from central differences on the control grid. The reference
+  torques are zero (the gravity-compensation objective then minimises torques) and the sole
+  forces those of the standing posture;
 * contacts: both soles (four corners of each sole box) throughout. The push is not a contact of
   the controller: the force the hand exerts on the insert is known (the scenario's task force), so
   the environment's reaction is applied to the palm as an external force (``xfrc_applied``, the
@@ -293,8 +299,8 @@ def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarra
 
 
 class _Blend:
-    """Piecewise reference between key postures on the time axis: holds, minimum-jerk segments
-    through key postures (with passage times), and ramps ``a + s(t) (b - a)``."""
+    """Piecewise reference between key postures on the time axis: holds and minimum-jerk segments
+    through key postures (with passage times)."""
 
     def __init__(self) -> None:
         self.pieces: list[tuple[float, float, Any]] = []
@@ -310,23 +316,15 @@ class _Blend:
                                                   stack(lambda k: k.torques),
                                                   {s: stack(lambda k, s=s: k.soles[s]) for s in keys[0].soles})))
 
-    def ramp(self, t0: float, t1: float, a: _Key, b: _Key, s: Any) -> None:
-        self.pieces.append((t0, t1, ("ramp", a, b, s)))
-
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         piece = next((p for p in self.pieces if t < p[1]), self.pieces[-1])
         kind = piece[2]
         if kind[0] == "hold":
             k = kind[1]
             return k.qpos.copy(), k.torques.copy(), {s: f.copy() for s, f in k.soles.items()}
-        if kind[0] == "move":
-            tt = min(max(t, piece[0]), piece[1])
-            return (kind[2].position(tt).reshape(-1), kind[3].position(tt).reshape(-1),
-                    {s: f.position(tt).reshape(-1) for s, f in kind[4].items()})
-        _, a, b, sfun = kind
-        s = float(sfun(t))
-        return (a.qpos + s * (b.qpos - a.qpos), a.torques + s * (b.torques - a.torques),
-                {n: a.soles[n] + s * (b.soles[n] - a.soles[n]) for n in a.soles})
+        tt = min(max(t, piece[0]), piece[1])
+        return (kind[2].position(tt).reshape(-1), kind[3].position(tt).reshape(-1),
+                {s: f.position(tt).reshape(-1) for s, f in kind[4].items()})
 
 
 def _normalise_quat(qpos: np.ndarray, adr: int) -> np.ndarray:
@@ -508,15 +506,10 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
             k.soles = k_idle.soles
     # ---- joint-posture reference
     blend = _Blend()
-    ph = {(lb, i): (g.start, g.end, g.state) for lb, segs in fsm._segments.items() for i, g in enumerate(segs)}
-    segs = fsm._segments[limb]
+    phases = [p for p in fsm.phases() if p[0] == limb]   # (limb, state, start, end) of the working limb
     T = fsm.duration
-
-    def ramp(t: float) -> float:
-        return float(np.linalg.norm(fsm.reference(t)[limb].force) / max(np.linalg.norm(force), 1e-12))
-
+    t = [p[2] for p in phases] + [phases[-1][3]]
     if machine == "one_hand":
-        t = [g.start for g in segs] + [segs[-1].end]
         # idle | reach (via) | grasp | position | push | release | idle home
         blend.hold(t[0], t[1], k_idle)
         blend.move([t[1], 0.5 * (t[1] + t[2]), t[2]], [k_idle, k_via, k_pick])
@@ -527,16 +520,13 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         blend.hold(t[4], t[6], k_push)
         blend.move([t[6], t[7]], [k_push, k_idle])
     else:
-        # the working arm's key postures; the other arm's joints are held loosely (see posture gains)
-        r_segs = segs
-        t = [g.start for g in r_segs] + [r_segs[-1].end]
+        # the working arm's key postures; the other arm follows its hand by the per-step IK
         blend.hold(t[0], t[1], k_idle)
         blend.move([t[1], t[2]], [k_idle, k_hand])
         blend.hold(t[2], t[3], k_hand)
         blend.move([t[3], t[4]], [k_hand, k_push])
         blend.hold(t[4], t[6], k_push)
         blend.move([t[6], t[7]], [k_push, k_idle])
-    del ph
     # sampled on the control grid, derivatives by central differences
     n_steps = round((T + extra_s) / control_dt)
     tg = np.arange(n_steps) * control_dt
@@ -546,8 +536,9 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     # cycle (warm-started from the previous step), its null space drawn toward the key-posture blend
     prev = None
     hinge = np.asarray(idx.qpos_adr, int)
-    for i, x in enumerate(tg):
-        lr = fsm.reference(float(x))
+    LR = [fsm.reference(float(x)) for x in tg]   # the machine's references on the control grid
+    for i in range(n_steps):
+        lr = LR[i]
         tg_pose = {}
         for lb in fsm.tracks:
             T4 = np.eye(4)
@@ -586,7 +577,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     ee_body = {lb: int(mjm.site_bodyid[sites[lb]]) for lb in limbs}
 
     def reference(i: int, tt: float) -> tuple[ControlReference, dict[str, np.ndarray]]:
-        lr = fsm.reference(tt)
+        lr = LR[i]
         ees = []
         forces = {}
         for lb in limbs:
@@ -640,7 +631,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     for i in range(n_steps):
         tt = i * control_dt
         ref, forces = reference(i, tt)
-        lr = fsm.reference(tt)[limb]
+        lr = LR[i][limb]
         if not reached or reached[-1] != f"{lr.index}:{lr.state}":
             reached.append(f"{lr.index}:{lr.state}")
         ctrl.set_reference(ref)
@@ -697,8 +688,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     if fell:
         fails.append(f"fall: the COM dropped {pelvis_drop * 1000:.0f} mm")
     com_drift = float(np.max(np.linalg.norm(COM_[:, :2] - com0[:2], axis=1))) if m_ else float("nan")
-    names_all = [s.state.name for s in segs]
-    names_seen = [r.split(":", 1)[1] for r in reached]
+    names_all = [p[1] for p in phases]
     missing = [f"{i}:{nm}" for i, nm in enumerate(names_all) if f"{i}:{nm}" not in reached]
     if missing:
         fails.append("states not reached: " + ", ".join(missing))
@@ -733,7 +723,6 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
                      "com": COM_.tolist(), "contact_forces": {s: v.tolist() for s, v in CF_.items()},
                      "hand_position": HP_.tolist(), "hand_reference": HR_.tolist(), "hand_error_m": err.tolist(),
                      "push_force": PF_.tolist(), "pelvis_pose": PP_.tolist()}
-    del names_seen
     return SimulationResult(
         scenario=built.name, variant=built.variant, machine=machine, completed=not fails, reason="; ".join(fails),
         states_reached=[r.split(":", 1)[1] for r in reached], duration_s=float(m_ * control_dt),
