@@ -196,3 +196,23 @@ def test_validate_command_adds_verdicts(predictor: PosturePredictor, male: Human
     assert json.loads((folder / "posture_p0.json").read_text())["validation"]["hold_s"] == pytest.approx(0.2)
     assert main(["validate", str(folder), "--only", "p9"]) == 2
     assert main(["validate", str(tmp_path)]) == 2  # no summary.json
+
+
+def test_scenario_a_unsupported_reach_holds_without_sliding() -> None:
+    """Scenario (a) without auxiliary support: the solver's posture (ZMP inside the support, almost all
+    the weight on the left sole) holds in MuJoCo with the static sole forces. Before the body was
+    started 0.1 mm low (INITIAL_SINK_M), the left foot was out of contact at the first step and
+    slid 12 mm."""
+    from pathlib import Path
+
+    from dhm_posture.scenario import load_scenario
+
+    b = load_scenario(Path(__file__).parent.parent / "environments" / "a_reach_over_box.yaml").build()
+    r = PosturePredictor(b.model).predict(b.task, stance=b.stance)
+    assert r.feasible and not [c for c in r.contacts if c.site != "l_sole"]
+    v = validate(r, b.model, b.environment, hold_s=2.0)
+    assert v.verdict == "holds", v.reason
+    W = b.model.total_mass * G
+    for s, x in v.supports.items():
+        assert x["slip_m"] <= 1e-3, s
+        assert np.abs(np.array(x["mean_force_n"]) - np.array(x["reference_force_n"])).max() <= 0.02 * W, s

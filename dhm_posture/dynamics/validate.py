@@ -15,7 +15,8 @@ Set-up:
 * friction: Coulomb's elliptic cone, ``impratio`` 10 and 5 no-slip iterations (MuJoCo's soft
   friction otherwise creeps by tens of mm under a sustained tangential load);
 * the initial state is the predicted posture at rest: joint angles and the pelvis pose of
-  ``result.segment_frames``;
+  ``result.segment_frames``, lowered by :data:`INITIAL_SINK_M` (0.1 mm) so that every sole corner
+  is in contact at the first step;
 * the contact set: the root sole (standing: the root foot carries the rest of
   ``ground_reaction_force``) and every support of ``result.contacts``. A sole is the four bottom
   corners of its sole box; any other site is one point;
@@ -61,7 +62,7 @@ from dhm_posture.solve.result import PostureResult
 if TYPE_CHECKING:
     from dhm_posture.environment.meshes import Environment
 
-__all__ = ["PAD_SIZE_M", "ValidationError", "ValidationResult", "ValidationTolerances", "validate"]
+__all__ = ["INITIAL_SINK_M", "PAD_SIZE_M", "ValidationError", "ValidationResult", "ValidationTolerances", "validate"]
 
 #: size of the pad put under a non-floor support when no environment is given (length, width, thickness) [m]
 PAD_SIZE_M = (0.12, 0.12, 0.04)
@@ -69,6 +70,11 @@ PAD_SIZE_M = (0.12, 0.12, 0.04)
 SOLE_BOX_THICKNESS_M = 0.02
 #: floor friction when the posture names none [-]
 DEFAULT_FLOOR_MU = 0.5
+#: the body starts this much lower than the predicted posture [m]: its soles lie on the floor at a
+#: distance of 0 up to rounding, where MuJoCo may leave a foot out of contact for the first step;
+#: the controller then loads a foot that is not there, and the foot lands tilted and slides (the
+#: 12 mm slide of the left sole in scenario (a), reported before this offset)
+INITIAL_SINK_M = 1e-4
 
 
 class ValidationError(DhmPostureError, ValueError):
@@ -231,6 +237,11 @@ def _supports(result: PostureResult, model: HumanModel) -> list[dict[str, Any]]:
         out.insert(0, {"site": site, "normal": np.array([0.0, 0.0, 1.0]), "mu": float(floor_mu),
                        "force": grf - floor_sum, "position": pos, "surface": "floor"})
     return out
+
+
+def _free_qpos_adr(mjm: Any, idx: Any) -> int:
+    """``qpos`` address of the pelvis free joint (position x, y, z, then the quaternion)."""
+    return int(mjm.jnt_qposadr[int(mjm.dof_jntid[idx.free_dof_adr])])
 
 
 def _on_floor(surface: str) -> bool:
@@ -404,6 +415,7 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
     mjm.opt.noslip_iterations = int(noslip_iterations)
     d = mujoco.MjData(mjm)
     d.qpos[:] = idx.qpos(model, q, root="pelvis", T_root=Tp, nq=mjm.nq)
+    d.qpos[_free_qpos_adr(mjm, idx) + 2] -= INITIAL_SINK_M
     d.qvel[:] = 0.0
     mujoco.mj_forward(mjm, d)
     # deepest penetration of body geoms outside the supports into the world at the start
