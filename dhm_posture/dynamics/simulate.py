@@ -75,6 +75,7 @@ from dhm_posture.dynamics.fsm import (
 from dhm_posture.dynamics.trajectory import MinJerkTrajectory
 from dhm_posture.dynamics.validate import (
     DEFAULT_FLOOR_MU,
+    INITIAL_SINK_M,
     _build_model,
     _contact_points,
     _frame,
@@ -570,6 +571,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     # ---- simulation
     d = mujoco.MjData(mjm)
     d.qpos[:] = QP[0]
+    d.qpos[fadr + 2] -= INITIAL_SINK_M   # every sole corner in contact at the first step (see validate)
     d.qvel[:] = 0.0
     mujoco.mj_forward(mjm, d)
     limbs = list(fsm.tracks)
