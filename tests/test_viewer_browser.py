@@ -175,6 +175,11 @@ def test_command_is_interactive_quickly(solved, browser, tmp_path):
         print(f"command start -> interactive page: {dt:.2f} s")
         (tmp_path / "interactive_s.txt").write_text(f"{dt:.3f}\n")
         assert dt < 20.0
+        # the full viewer then takes over the quick-start list: the selected posture's table and
+        # the what-if controls appear on the same page
+        sync_api.expect(page.get_by_text("ZMP margin [mm]", exact=False)).to_be_visible(timeout=30_000)
+        sync_api.expect(page.get_by_label("Force [N]")).to_be_visible(timeout=30_000)
+        print(f"command start -> table and what-if controls: {time.perf_counter() - t0:.2f} s")
         page.close()
     finally:
         proc.terminate()   # SIGTERM; Ctrl-C (SIGINT) is handled by the command itself
