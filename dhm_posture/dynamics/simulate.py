@@ -250,6 +250,9 @@ def _sole_poses(model: Any, r: PostureResult, sites: Sequence[str]) -> dict[str,
     return {s: np.asarray(P[s], float) for s in sites}
 
 
+#: margin kept from the joint ranges by the reference IK [rad]
+ROM_MARGIN_RAD = math.radians(3.0)
+
 #: DOFs a key posture may change from the standing one (the arms: the trunk stays upright, as the
 #: paper's thorax task asks)
 _UPPER = ("r_sternoclavicular", "r_shoulder", "r_elbow", "r_wrist",
@@ -269,8 +272,10 @@ def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarra
     d = mujoco.MjData(mjm)
     qadr = np.asarray(idx.qpos_adr, int)[free]
     vadr = np.asarray(idx.dof_adr, int)[free]
-    lo = np.array([model.dof(model.dof_names[i]).lower for i in free])
-    hi = np.array([model.dof(model.dof_names[i]).upper for i in free])
+    # the ranges less a margin: a reference on a range limit has MuJoCo's limit constraint acting,
+    # a force the controller's model does not know
+    lo = np.array([model.dof(model.dof_names[i]).lower for i in free]) + ROM_MARGIN_RAD
+    hi = np.array([model.dof(model.dof_names[i]).upper for i in free]) - ROM_MARGIN_RAD
     qpos = qpos0.copy()
     qpos[qadr] = np.clip(q_pred[free] if start is None else start[qadr], lo, hi)
     sites = {s: idx.site(s) for s in targets}
