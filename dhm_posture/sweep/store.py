@@ -33,6 +33,7 @@ import json
 import os
 import sqlite3
 import time
+import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any, Self
@@ -61,6 +62,12 @@ _RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
 #: posture's wall times); every other column is part of the results and must be equal across runners
 VOLATILE_COLUMNS = ("solve_time_s", "worker", "finished_at", "posture_sha256")
 COMPARED_COLUMNS = tuple(c for c, _ in _RESULT_COLUMNS if c not in VOLATILE_COLUMNS)
+
+
+def _version() -> str:
+    from dhm_posture import __version__
+
+    return __version__
 
 
 def factor_cell(spec: SweepSpec, name: str, value: Any) -> Any:
@@ -123,8 +130,14 @@ class SweepStore:
             if old is not None and old[0] != h:
                 raise SweepError(self.path, [("", (f"this database belongs to a sweep with spec hash {old[0][:12]}, "
                                                    f"not {h[:12]}; use another output folder"))])
+            if old is not None:
+                ver = self.conn.execute("SELECT value FROM meta WHERE key = 'dhm_posture_version'").fetchone()
+                if ver is not None and ver[0] != _version():
+                    warnings.warn(f"{self.path}: resuming a sweep started with dhm_posture {ver[0]} under "
+                                  f"{_version()}; the cases solved now may differ from the stored ones",
+                                  stacklevel=3)
             if old is None:
-                meta = {"spec_hash": h, "format_version": str(FORMAT_VERSION), "name": self.spec.name,
+                meta = {"spec_hash": h, "dhm_posture_version": _version(), "format_version": str(FORMAT_VERSION), "name": self.spec.name,
                         "spec": json.dumps(self.spec.canonical(), sort_keys=True),
                         "factors": json.dumps([{"name": f.name, "set": f.target} for f in self.spec.factors]),
                         "report": json.dumps(self.spec.report.model_dump()),
