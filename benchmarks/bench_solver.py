@@ -4,14 +4,18 @@ Cases (>= 20 random reachable targets each, seeded):
   (a) free reach with the right palm, standing on both feet;
   (b) a 50 N forward push with the right palm while the left palm takes support on a table.
 Ours: ``predict_posture`` with the problems already built (warm: not the first call), IPOPT, with
-the Levenberg-Marquardt pre-solve of stage 1. Peers in the same run, on exactly the same stage
+the Levenberg-Marquardt pre-solve of stage 1; the goal configuration is ``SolverOptions(jit=True)``
+(stage NLPs compiled to C by the system compiler; the first run on a machine compiles, ~1-3 min
+per case, later runs load the cached libraries: see ``dhm_posture/solve/compiled.py``), shown next
+to the same solver uncompiled. Peers in the same run, on exactly the same stage
 NLPs and pipeline: NLopt SLSQP (the paper's solver) for every stage, (i) with central
 finite-difference gradients, (ii) with CasADi exact gradients.
 Also: the cartesian vs the polar (alpha, beta, m) support-force model, and our SQP backend.
 Goals for (b): median <= 100 ms; >= 20x faster than SLSQP-FD; faster than SLSQP-exact; success
 rate at least as high.
 
-Run: ``.venv/bin/python benchmarks/bench_solver.py [--n 20]`` (needs the ``bench`` extra: nlopt)
+Run: ``.venv/bin/python benchmarks/bench_solver.py [--n 20]`` (needs the ``bench`` extra: nlopt;
+``--no-jit`` skips the compiled configuration, e.g. on a machine without a C compiler)
 """
 
 from __future__ import annotations
@@ -77,6 +81,7 @@ def main() -> None:
     ap.add_argument("--peer-n", type=int, default=None, help="cases for the slow peers (default: --n)")
     ap.add_argument("--ours-only", action="store_true",
                     help="only our IPOPT configurations (a quick check of the absolute times; no ratios)")
+    ap.add_argument("--no-jit", action="store_true", help="skip the compiled (jit=True) configuration")
     args = ap.parse_args()
     print("machine:", machine())
     model = HumanModel.from_percentile("male", 50)
@@ -85,6 +90,7 @@ def main() -> None:
         todo = cases(kind, args.n, seed=1 if kind == "a" else 2)
         peer_todo = todo[: args.peer_n or args.n]
         configs = {
+            "ours_ipopt_cartesian_jit": (PosturePredictor(model), SolverOptions(jit=True)),
             "ours_ipopt_cartesian": (PosturePredictor(model), SolverOptions()),
             "ours_ipopt_polar": (PosturePredictor(model), SolverOptions(force_model="polar")),
             "ours_sqp_cartesian": (PosturePredictor(model), SolverOptions(backend="sqp")),
@@ -99,6 +105,8 @@ def main() -> None:
         if args.ours_only:
             configs = {k: v for k, v in configs.items() if "ipopt" in k}
             peers = {}
+        if args.no_jit:
+            configs.pop("ours_ipopt_cartesian_jit")
         for name, (pred, opts) in {**configs, **peers}.items():
             sub = peer_todo if name.startswith("nlopt") else todo
             t = time.perf_counter()
@@ -107,24 +115,24 @@ def main() -> None:
             times, ok, lams = run(pred, sub, opts)
             med = statistics.median(times)
             rows[(kind, name)] = (med, ok / len(sub), build, lams)
-            print(f"({kind}) {name:<22} median {1000 * med:8.1f} ms  success {ok}/{len(sub)}  "
+            print(f"({kind}) {name:<26} median {1000 * med:8.1f} ms  success {ok}/{len(sub)}  "
                   f"first call (build) {build:6.2f} s  median lambda {np.nanmedian(lams):.4f}")
+    main_cfg = "ours_ipopt_cartesian" if args.no_jit else "ours_ipopt_cartesian_jit"
     if args.ours_only:
         for (kind, name), (med, rate, _, _) in rows.items():
             figure("bench_solver", f"{kind}_{name}_median", 1000 * med, "ms",
-                   "<= 100" if (kind, name) == ("b", "ours_ipopt_cartesian") else "", "")
+                   "<= 100" if (kind, name) == ("b", main_cfg) else "", "")
         return
     for kind in ("a", "b"):
-        ours = rows[(kind, "ours_ipopt_cartesian")]
-        for name, (med, rate, _, _) in ((n, rows[(kind, n)]) for n in
-                                        ("ours_ipopt_cartesian", "ours_ipopt_polar", "ours_sqp_cartesian",
-                                         "nlopt_slsqp_exact", "nlopt_slsqp_fd")):
+        for name, (med, rate, _, _) in ((n, r) for (k, n), r in rows.items() if k == kind):
             figure("bench_solver", f"{kind}_{name}_median", 1000 * med, "ms",
-                   "<= 100" if (kind, name) == ("b", "ours_ipopt_cartesian") else "", "")
+                   "<= 100" if (kind, name) == ("b", main_cfg) else "", "")
             figure("bench_solver", f"{kind}_{name}_success_rate", rate, "1", "", "")
-        for peer, goal in (("nlopt_slsqp_fd", ">= 20"), ("nlopt_slsqp_exact", "> 1")):
-            figure("bench_solver", f"{kind}_speedup_vs_{peer}", rows[(kind, peer)][0] / ours[0], "x",
-                   goal if kind == "b" else "", peer)
+        for cfg in dict.fromkeys((main_cfg, "ours_ipopt_cartesian")):
+            tag = "" if cfg == main_cfg else "_uncompiled"
+            for peer, goal in (("nlopt_slsqp_fd", ">= 20"), ("nlopt_slsqp_exact", "> 1")):
+                figure("bench_solver", f"{kind}_speedup{tag}_vs_{peer}", rows[(kind, peer)][0] / rows[(kind, cfg)][0],
+                       "x", goal if kind == "b" and cfg == main_cfg else "", peer)
 
 
 if __name__ == "__main__":

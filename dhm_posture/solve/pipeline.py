@@ -43,6 +43,9 @@ from dhm_posture.stability import (
 __all__ = ["PosturePredictor", "predict_posture", "root_pose", "seat_root_pose"]
 
 _G = float(-GRAVITY[2])  # [m/s^2], the model's gravity
+#: iterations of the plain projected Levenberg-Marquardt step in stage 1 before the active-set one
+#: (the plain step converges in ~20 iterations when no bound blocks it, and stalls when one does)
+_LM_PLAIN_ITER = 30
 _STARTS: tuple[dict[str, float], ...] = (
     {},
     {"lumbar_flexion": 15, "thoracic_flexion": 10, "r_shoulder_flexion": 45, "l_shoulder_flexion": 45,
@@ -360,7 +363,8 @@ class PosturePredictor:
         x2[X["s"]] = 0.0
         if "e" in X:
             x2[X["e"]] = 0.0
-        ev2 = prob.evaluate(s2.x, p)
+        stab_rows, keep_rows = prob.stability_rows(s2.x, p)
+        ev2 = {"stab_in": np.asarray(stab_rows), "keep_out": np.asarray(keep_rows)}
         worst = float(np.max(ev2["stab_in"]))
         if "e" in X:
             worst = max(worst, float(np.max(np.abs(s2.x[X["e"]][0:2] - s2.x[X["e"]][2:4]))))
@@ -422,10 +426,12 @@ class PosturePredictor:
         return self._result(prob, s3.x, p, task, sup, stance, options, "feasible", "", "", stages, t_start)
 
     def _lm_ik(self, prob: PostureProblem, x0: np.ndarray, p: np.ndarray, lb: np.ndarray,
-               ub: np.ndarray, max_iter: int = 60) -> StageSolution | None:
+               ub: np.ndarray, max_iter: int = 80) -> StageSolution | None:
         """Projected Levenberg-Marquardt on the stage-1 residuals (CasADi Jacobians).
 
-        A cheap first try at stage 1; ``None`` (IPOPT then solves the stage) unless it meets the
+        After ``_LM_PLAIN_ITER`` iterations without convergence the variables that sit on a bound
+        with the descent direction pointing outwards are held there (an active set), which
+        restores fast convergence where the projected step stalls. A cheap first try at stage 1; ``None`` (IPOPT then solves the stage) unless it meets the
         targets to 1e-9 and keeps every bound and region constraint.
         """
         t = time.perf_counter()
@@ -437,13 +443,24 @@ class PosturePredictor:
         r = r.ravel()
         cost = float(r @ r)
         it = 0
+        lo, hi = lb[idx], ub[idx]
         for it in range(1, max_iter + 1):
             if cost <= 1e-18:
                 break
-            A = J.T @ J
-            step = np.linalg.solve(A + mu * (np.diag(np.diag(A)) + 1e-9 * np.eye(A.shape[0])), -J.T @ r)
+            grad = J.T @ r
+            xi = x[idx]
+            if it <= _LM_PLAIN_ITER:
+                free = np.ones(idx.size, bool)
+            else:
+                # not converged yet: the projected step stalls on variables at a bound that the
+                # descent direction pushes outwards; keep those there, solve for the others
+                free = ~(((xi <= lo + 1e-12) & (grad > 0)) | ((xi >= hi - 1e-12) & (grad < 0)))
+            Jf = J[:, free]
+            A = Jf.T @ Jf
+            step = np.zeros(idx.size)
+            step[free] = np.linalg.solve(A + mu * (np.diag(np.diag(A)) + 1e-9 * np.eye(A.shape[0])), -grad[free])
             xt = x.copy()
-            xt[idx] = np.clip(x[idx] + step, lb[idx], ub[idx])
+            xt[idx] = np.clip(xi + step, lo, hi)
             rt, Jt, _ = (v.copy() for v in ev(xt, p))
             rt = rt.ravel()
             ct = float(rt @ rt)

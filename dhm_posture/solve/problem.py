@@ -42,6 +42,7 @@ from dhm_posture.contact.surfaces import PlanarRegion
 from dhm_posture.model.functions import FastEvaluator
 from dhm_posture.model.human import HumanModel
 from dhm_posture.model.statics import GRAVITY
+from dhm_posture.solve.compiled import compiled_or_none
 from dhm_posture.solve.sqp import SqpSolver
 from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task
 from dhm_posture.stability import sole_corners_local
@@ -477,6 +478,13 @@ class PostureProblem:
                     return bool(np.max(xv[_i]) <= 1e-6)
             self._solvers[stage] = self._make_solver(stage, nlp, options, stop)
             self._g_fun[stage] = ca.Function(f"g_{stage}", [x, p], [g])
+        #: whether the stage solvers evaluate compiled C (``options.jit`` and a working compiler)
+        self.compiled = False
+        if options.jit and options.backend == "ipopt":
+            comp = compiled_or_none(self._solvers, {s: self._ipopt_options(s, options) for s in STAGES})
+            if comp is not None:
+                self._solvers.update(comp)
+                self.compiled = True
         # numeric evaluation of everything a result reports
         outs = {"tau": tau, "lambda_dof": lam, "lambda_joint": lam_j, "lambda_overall": lam_o,
                 "root_wrench": rw, "W": W, "kin_eq": kin_eq, "kin_in": kin_in, "z1": z1, "z2": z2, "z3": z3,
@@ -491,6 +499,7 @@ class PostureProblem:
         self.report = ca.Function("report", [x, p], list(outs.values()), ["x", "p"], self.report_names)
         # small functions for the pipeline's checks between stages (cheaper than the full report)
         self.lambda_overall = ca.Function("lambda_overall", [x, p], [lam_o])
+        self.stability_rows = ca.Function("stability_rows", [x, p], [stab_rows, keep])
         res = ca.vertcat(*res_terms) if res_terms else ca.SX(0, 1)
         ik_idx = np.flatnonzero(self.free["ik"])
         self.ik_index = ik_idx
@@ -503,22 +512,24 @@ class PostureProblem:
         self.n_p = P.size
 
     # ------------------------------------------------------------------ solver construction
+    @staticmethod
+    def _ipopt_options(stage: str, options: SolverOptions) -> dict[str, Any]:
+        opts: dict[str, Any] = {
+            "ipopt": {"print_level": 5 if options.verbose else 0, "max_iter": options.max_iter,
+                      "tol": 1e-6, "acceptable_tol": 1e-5, "acceptable_iter": 5,
+                      "mu_strategy": "adaptive", "sb": "yes"},
+            "print_time": False, "error_on_fail": False,
+        }
+        # stages 2 and 3 start next to their solution (warm starts): a monotone barrier from a
+        # small mu saves the adaptive strategy's extra linear solves per iteration, and stage 2
+        # only has to reach zero slack, not a tight optimum (benchmarks/RESULTS.md, run 7)
+        opts["ipopt"].update(_STAGE_IPOPT.get(stage, {}))
+        return opts
+
     def _make_solver(self, stage: str, nlp: dict[str, ca.SX], options: SolverOptions,
                      early_stop: Any = None) -> ca.Function | SqpSolver:
         if options.backend == "ipopt":
-            opts = {
-                "ipopt": {"print_level": 5 if options.verbose else 0, "max_iter": options.max_iter,
-                          "tol": 1e-6, "acceptable_tol": 1e-5, "acceptable_iter": 5,
-                          "mu_strategy": "adaptive", "sb": "yes"},
-                "print_time": False, "error_on_fail": False,
-            }
-            # stages 2 and 3 start next to their solution (warm starts): a monotone barrier from a
-            # small mu saves the adaptive strategy's extra linear solves per iteration, and stage 2
-            # only has to reach zero slack, not a tight optimum (benchmarks/RESULTS.md, run 7)
-            opts["ipopt"].update(_STAGE_IPOPT.get(stage, {}))
-            if options.jit:
-                opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
-            return ca.nlpsol(f"{stage}_ipopt", "ipopt", nlp, opts)
+            return ca.nlpsol(f"{stage}_ipopt", "ipopt", nlp, self._ipopt_options(stage, options))
         # stages 2 and 3 start from a point that meets the targets: take shorter first steps there
         return SqpSolver(nlp, max_iter=options.max_iter, verbose=options.verbose, early_stop=early_stop,
                          step_bound=0.5 if stage == "ik" else 0.2)
@@ -537,16 +548,19 @@ class PostureProblem:
             stats = solver.stats()
             xs = x0c.copy()
             xs[fr] = np.asarray(sol["x"]).ravel()
+            g_sol = sol.get("g")   # IPOPT returns g at its solution (saves an evaluation)
             f = float(sol["f"])
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False))
             iters = int(stats.get("iter_count", -1))
         except RuntimeError as exc:  # evaluation errors inside CasADi become a failed stage
             xs, f, status, success, iters = x0c, math.inf, f"error: {exc}".splitlines()[0], False, -1
+            g_sol = None
         wall = time.perf_counter() - t
         if not np.all(np.isfinite(xs)):
             xs, success, status = x0c, False, status + " (non-finite iterate)"
-        g = np.asarray(self._g_fun[stage](xs, p)).ravel()
+            g_sol = None
+        g = np.asarray(g_sol if g_sol is not None else self._g_fun[stage](xs, p)).ravel()
         viol = float(np.max(np.concatenate([[0.0], lbg - g, g - ubg]))) if g.size else 0.0
         return StageSolution(stage, xs, f, success, status, iters, wall, viol)
 

@@ -353,8 +353,11 @@ class SolverOptions:
             (much cheaper when it meets the targets; the NLP solver runs when it does not).
         keep_out_slots: room for this many :class:`KeepOut` half-spaces in every stage (part of
             the problem structure; unused slots are inactive). 0: no collision constraints.
-        jit: compile the stage NLPs to machine code with the system C compiler (IPOPT backend):
-            a one-off build of tens of seconds per problem structure, then faster solves.
+        jit: evaluate the stage NLPs as compiled C (IPOPT backend; system C compiler, ``gcc -O1``):
+            ~1.5x faster solves. The first build of a problem structure on a machine compiles
+            (about a minute); the libraries are cached on disk (``$DHM_POSTURE_CACHE``, default
+            ``~/.cache/dhm_posture/nlp``), so later builds, in any process, take ~1-2 s. Without
+            a working compiler the solvers run uncompiled (with a ``RuntimeWarning``).
         verbose: print the solver's iteration log.
     """
 
