@@ -96,6 +96,13 @@ def test_two_hand_and_tool_variants():
         assert ref["l"].position == pytest.approx(handover, abs=1e-4)
     tool = hand_tool_insert_fitting(init, PICK, handover, INSERT, FORCE)
     assert tool.technical_actions()["r"] == 3 and tool.technical_actions()["l"] == 2
+    # the left hand may hold its own hand-over pose (beside the right one)
+    left_pose = handover + [0.0, 0.08, 0.0]
+    m = two_hand_insert_fitting(init, PICK * [1, -1, 1], handover, INSERT, FORCE, handover_left=left_pose)
+    r_swap = [p for p in m.phases() if p[0] == "r"][2]
+    ref = m.reference(r_swap[2] + 1e-3)
+    assert ref["l"].position == pytest.approx(left_pose, abs=1e-4)
+    assert ref["r"].position == pytest.approx(handover, abs=1e-4)
 
 
 def test_bad_inputs():

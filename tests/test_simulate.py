@@ -153,3 +153,14 @@ def test_simulate_command_writes_the_result(cycle: SimulationResult, tmp_path, m
     text = capsys.readouterr().out
     assert "cycle completed" in text and "OCRA" in text and "Risk" in text
     assert main(["simulate", str(tmp_path / "missing.yaml")]) == 2
+
+
+def test_two_hand_cycle_completes() -> None:
+    """Fig. 6 bottom: the left hand picks the insert and hands it over, the right one pushes it."""
+    r = simulate_task(SCENARIO, "insert_06", machine="two_hand", series=False)
+    assert r.completed, r.reason
+    assert r.states_reached == ["idle", "reach", "grasp", "position", "push", "release", "idle"]
+    # OCRA of the right limb: NTC 3 (grasp at the hand-over, position, push), CT = the machine's 4.6 s
+    assert r.ocra["ntc"] == 3 and r.ocra["cycle_time_s"] == pytest.approx(4.6)
+    assert r.ocra["frequency_per_min"] == pytest.approx(3 * 60 / 4.6)
+    assert r.wrist_torques["r_wrist_flexion"]["max_nm"] < seed000_reference()["admissible_torques"]["wrist_flexion_nm"]

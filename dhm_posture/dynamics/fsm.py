@@ -292,7 +292,7 @@ def one_hand_insert_fitting(initial: Any, pick: Any, insert: Any, force: Sequenc
 
 
 def two_hand_insert_fitting(initial: Mapping[str, Any], pick: Any, handover: Any, insert: Any,
-                            force: Sequence[float], *, tool: bool = False,
+                            force: Sequence[float], *, tool: bool = False, handover_left: Any = None,
                             durations: Mapping[str, float] | None = None) -> TaskMachine:
     """The two-handed variant (Fig. 6 bottom) and, with ``tool``, the hand-held-tool variant.
 
@@ -305,9 +305,12 @@ def two_hand_insert_fitting(initial: Mapping[str, Any], pick: Any, handover: Any
 
     Args:
         initial: ``{"r": pose, "l": pose}`` initial hand poses.
-        pick: where the left hand grasps the insert; handover: hand-over pose; insert: insertion pose.
+        pick: where the left hand grasps the insert; handover: hand-over pose (of the right hand);
+            insert: insertion pose.
         force: push force of the right hand [N].
         tool: the hand-held-tool variant.
+        handover_left: the left hand's pose at the hand-over (default ``handover``: both palms at
+            one pose, which no real pair of hands takes).
         durations: override of the defaults (keys ``idle, reach, grasp, position, handover, push,
             release, return``) [s].
     """
@@ -317,7 +320,7 @@ def two_hand_insert_fitting(initial: Mapping[str, Any], pick: Any, handover: Any
     swap = State("position", d["handover"], target=handover, label="release lhand / position rhand") if tool else \
         State("grasp", d["handover"], label="release lhand / grasp rhand")
     left = [State("idle", d["idle"]), State("reach", d["reach"], target=pick), State("grasp", d["grasp"]),
-            State("position", d["position"], target=handover),
+            State("position", d["position"], target=handover if handover_left is None else handover_left),
             State("release", d["handover"], label="release lhand / " + ("position" if tool else "grasp") + " rhand"),
             State("idle", d["position"] + d["push"] + d["release"] + d["return"])]
     right = [State("idle", d["idle"] + wait), State("reach", d["reach"], target=handover), swap,
@@ -327,6 +330,8 @@ def two_hand_insert_fitting(initial: Mapping[str, Any], pick: Any, handover: Any
 
 
 def hand_tool_insert_fitting(initial: Mapping[str, Any], pick: Any, handover: Any, insert: Any,
-                             force: Sequence[float], *, durations: Mapping[str, float] | None = None) -> TaskMachine:
+                             force: Sequence[float], *, handover_left: Any = None,
+                             durations: Mapping[str, float] | None = None) -> TaskMachine:
     """The hand-held-tool variant: :func:`two_hand_insert_fitting` with ``tool=True``."""
-    return two_hand_insert_fitting(initial, pick, handover, insert, force, tool=True, durations=durations)
+    return two_hand_insert_fitting(initial, pick, handover, insert, force, tool=True, handover_left=handover_left,
+                                   durations=durations)

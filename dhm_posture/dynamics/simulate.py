@@ -250,6 +250,9 @@ def _sole_poses(model: Any, r: PostureResult, sites: Sequence[str]) -> dict[str,
     return {s: np.asarray(P[s], float) for s in sites}
 
 
+#: fastest joint motion of the reference IK between two control steps [rad/s]
+MAX_JOINT_SPEED = 8.0
+
 #: margin kept from the joint ranges by the reference IK [rad]
 ROM_MARGIN_RAD = math.radians(3.0)
 
@@ -261,10 +264,11 @@ _UPPER = ("r_sternoclavicular", "r_shoulder", "r_elbow", "r_wrist",
 
 def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarray, free: list[int],
             targets: dict[str, np.ndarray], iters: int = 200, start: np.ndarray | None = None,
-            orientation: bool = True) -> np.ndarray:
+            orientation: bool = True, max_change: float | None = None) -> np.ndarray:
     """``qpos0`` with the DOFs ``free`` moved so that each palm site reaches its 4x4 target (position and
     orientation): damped least squares, the null space drawn toward the solver's angles ``q_pred``,
-    the joint ranges kept."""
+    the joint ranges kept; with ``max_change`` [rad] no DOF moves further than that from ``start``
+    (a warm-started IK along a path then cannot jump to another branch between two steps)."""
     import mujoco
 
     from dhm_posture.dynamics.controller import rotation_error
@@ -301,6 +305,8 @@ def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarra
         null = np.eye(len(free)) - J.T @ np.linalg.solve(JJ, J)
         dq += 0.1 * null @ (q_pred[free] - qpos[qadr])
         qpos[qadr] = np.clip(qpos[qadr] + dq, lo, hi)
+        if max_change is not None and start is not None:
+            qpos[qadr] = np.clip(qpos[qadr], start[qadr] - max_change, start[qadr] + max_change)
     return qpos
 
 
@@ -455,7 +461,8 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         fsm = two_hand_insert_fitting(
             initial, (k_opick.palm[osite][:3, 3], _wxyz(k_opick.palm[osite][:3, :3])),
             (k_hand.palm[site][:3, 3], _wxyz(k_hand.palm[site][:3, :3])), pose_ins, force,
-            tool=machine == "hand_tool")
+            tool=machine == "hand_tool",
+            handover_left=(k_ohand.palm[osite][:3, 3], _wxyz(k_ohand.palm[osite][:3, :3])))
         if limb != "r":  # the two-hand machine pushes with the right hand
             raise SimulationError("two_hand / hand_tool: the working hand must be r_palm")
         keys = [k_idle, k_hand, k_push, k_opick, k_ohand]
@@ -527,10 +534,10 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         blend.move([t[6], t[7]], [k_push, k_idle])
     else:
         # the working arm's key postures; the other arm follows its hand by the per-step IK
+        # Position is short here (0.6 s): the body leans into the push from the reach on, through
+        # the hand-over posture
         blend.hold(t[0], t[1], k_idle)
-        blend.move([t[1], t[2]], [k_idle, k_hand])
-        blend.hold(t[2], t[3], k_hand)
-        blend.move([t[3], t[4]], [k_hand, k_push])
+        blend.move([t[1], t[2], t[4]], [k_idle, k_hand, k_push])
         blend.hold(t[4], t[6], k_push)
         blend.move([t[6], t[7]], [k_push, k_idle])
     # sampled on the control grid, derivatives by central differences
@@ -551,7 +558,8 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
             T4[:3, :3], T4[:3, 3] = _R(lr[lb].quaternion), lr[lb].position
             tg_pose[f"{lb}_palm"] = T4
         QP[i] = _ik_key(mjm, idx, model, QP[i], QP[i][hinge], free, tg_pose, iters=200 if prev is None else 15,
-                        start=prev, orientation=hand_orientation)
+                        start=prev, orientation=hand_orientation,
+                        max_change=None if prev is None else MAX_JOINT_SPEED * control_dt)
         prev = QP[i]
     TAU = np.array([r[1] for r in refs])
     SOLE = {s: np.array([r[2][s] for r in refs]) for s in refs[0][2]}
