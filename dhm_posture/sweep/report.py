@@ -81,6 +81,16 @@ def _series(rs: Sequence[Mapping[str, Any]], x: str, edges: Any,
     return xs, vs
 
 
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+_STYLES = ("-", "--", "-.", ":")
+
+
+def _style(k: int) -> dict[str, Any]:
+    """Marker and line style of the k-th group (overlapping groups stay distinguishable)."""
+    return {"marker": _MARKERS[k % len(_MARKERS)], "linestyle": _STYLES[(k // len(_MARKERS) + k) % len(_STYLES)],
+            "markersize": 7 - 0.5 * (k % 4), "alpha": 0.9}
+
+
 def _lambda_plot(rows: Sequence[Mapping[str, Any]], x: str | None, g: str | None, path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -92,13 +102,13 @@ def _lambda_plot(rows: Sequence[Mapping[str, Any]], x: str | None, g: str | None
         ax.set_xlabel(g or "")
     else:
         edges = _xbins(rows, x)
-        for level, rs in groups.items():
+        for k, (level, rs) in enumerate(groups.items()):
             xs, vs = _series(rs, x, edges, lambda r: r["lambda_overall"])
             keep = [(a, v) for a, v in zip(xs, vs, strict=True) if v]
             if not keep:
                 continue
             xa = [a for a, _ in keep]
-            line = ax.plot(xa, [statistics.median(v) for _, v in keep], marker="o", label=str(level))[0]
+            line = ax.plot(xa, [statistics.median(v) for _, v in keep], label=str(level), **_style(k))[0]
             ax.fill_between(xa, [min(v) for _, v in keep], [max(v) for _, v in keep], color=line.get_color(),
                             alpha=0.15, linewidth=0)
         ax.set_xlabel(x)
@@ -124,9 +134,10 @@ def _share_plot(rows: Sequence[Mapping[str, Any]], x: str | None, g: str | None,
             ax.set_xlabel(g or "")
         else:
             edges = _xbins(rows, x)
-            for level, rs in groups.items():
+            for k, (level, rs) in enumerate(groups.items()):
                 xs, vs = _series(rs, x, edges, fn)
-                ax.plot(xs, [100 * sum(v) / len(v) if v else float("nan") for v in vs], marker="o", label=str(level))
+                ax.plot(xs, [100 * sum(v) / len(v) if v else float("nan") for v in vs], label=str(level),
+                        **_style(k))
             ax.set_xlabel(x)
         ax.set_title(f"share of cases {what} [%]", fontsize=10)
         ax.set_ylim(-5, 105)
