@@ -246,3 +246,36 @@ def test_single_leg_stance_keeps_the_zmp_in_the_root_sole(predictor: PosturePred
     assert abs(zmp[1] - foot[1, 3]) < 0.02          # under the standing foot
     assert r.fsr_margin_m > 0 and len(r.base_of_support) == 4
     _check_equilibrium(r, male.total_mass * G)
+
+
+def test_stage1_lm_converges_with_joints_on_their_limits(predictor: PosturePredictor,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """A push with the other palm on the table: joints end on their ROM limits during the IK.
+
+    The plain projected Levenberg-Marquardt step stalls there (no convergence in 60 iterations);
+    with the active set it meets the targets within 50, checked on the residual and the site frames.
+    """
+    import dhm_posture.solve.pipeline as pl
+
+    task = Task("r_palm", Target([0.539, -0.290, 1.154], z_axis=[1, 0, 0]), force=[50, 0, 0])
+    stance, opts = Stance(), SolverOptions()
+    sup = predictor._all_supports(stance, [SupportContact("l_palm", table())])
+    prob = predictor.problem(stance, task, sup, opts)
+    p = predictor._params(prob, stance, task, sup, opts, 1.0)
+    lb, ub = predictor._bounds(prob, sup, stance)
+    m = predictor.model
+    x0 = predictor._initial(prob, stance, sup, np.clip(np.zeros(m.n_dof), m.lower, m.upper))
+    fixed = ~prob.free["ik"]
+    lb[fixed], ub[fixed] = x0[fixed], x0[fixed]
+    s = predictor._lm_ik(prob, x0, p, lb, ub)
+    assert s is not None and s.success and s.return_status == "LM_Converged"
+    r = np.asarray(prob.ik_residual(s.x, p)[0]).ravel()
+    assert np.linalg.norm(r) <= 1e-6
+    err_p, err_a = predictor._kin_errors(prob, s.x, p, task, sup)
+    assert err_p <= 1e-6 and err_a <= 1e-6
+    assert np.all(s.x >= lb - 1e-12) and np.all(s.x <= ub + 1e-12)
+    idx = prob.ik_index
+    assert np.sum((s.x[idx] <= lb[idx] + 1e-9) | (s.x[idx] >= ub[idx] - 1e-9)) >= 1
+    assert s.iterations <= 50
+    monkeypatch.setattr(pl, "_LM_PLAIN_ITER", 10**6)   # the plain projected step only
+    assert predictor._lm_ik(prob, x0, p, lb, ub, max_iter=60) is None
