@@ -74,7 +74,8 @@ def generate_cases(spec: SweepSpec) -> list[Case]:
         return [_case(i, {n: c[n] for n in names}) for i, c in enumerate(d.cases or ())]
     from scipy.stats import qmc  # scipy.stats is slow to import and only lhs needs it
 
-    assert d.samples is not None and d.seed is not None  # checked by Design's validator
+    if d.samples is None or d.seed is None:   # Design's validator requires them
+        raise ValueError("a Latin hypercube needs design.samples and design.seed")
     u = qmc.LatinHypercube(d=len(spec.factors), rng=np.random.default_rng(d.seed)).random(d.samples)
     cases = []
     for i in range(d.samples):
@@ -84,7 +85,8 @@ def generate_cases(spec: SweepSpec) -> list[Case]:
                 n = len(f.values)
                 values[f.name] = f.values[min(int(u[i, j] * n), n - 1)]
             else:
-                assert f.low is not None and f.high is not None  # checked by Factor's validator
+                if f.low is None or f.high is None:   # Factor's validator requires them
+                    raise ValueError(f"factor {f.name}: a Latin hypercube needs low and high")
                 values[f.name] = round(f.low + float(u[i, j]) * (f.high - f.low), d.round_digits)
         cases.append(_case(i, values))
     return cases
@@ -176,7 +178,8 @@ def case_scenario(spec: SweepSpec, case: Case) -> dict[str, Any]:
                 place["translation_m"] = tr
         else:
             m_t = _TARGET.match(p)
-            assert m_t is not None  # offsets hold offset parameters only
+            if m_t is None:   # offsets hold offset parameters only
+                raise ValueError(f"{p!r} is not an offset parameter")
             pos = list(data["task"]["target"]["position_m"])
             axis = "xyz".index(m_t.group(1))
             pos[axis] = round(pos[axis] + dv, 12)

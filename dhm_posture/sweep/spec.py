@@ -254,7 +254,8 @@ class Factor(_Spec):
         """The levels of a full grid."""
         if self.values is not None:
             return list(self.values)
-        assert self.low is not None and self.high is not None  # checked by the validator
+        if self.low is None or self.high is None:   # the validator requires them
+            raise ValueError("give values: [...] or low: and high:")
         if self.steps is None:
             raise ValueError("a grid needs steps: (number of levels from low to high), or values: [...]")
         if self.steps == 1:
