@@ -222,3 +222,41 @@ def test_bad_runner_options(tmp_path: Path, capsys: pytest.CaptureFixture[str], 
     err = capsys.readouterr().err
     assert all(w in err for w in words), err
     assert not list(tmp_path.iterdir())   # checked before anything is written
+
+
+def test_manikin_affinity_and_work_stealing() -> None:
+    """The local scheduler gives each worker the cases of the manikins it has built; an idle worker
+    takes an untouched manikin first, and steals from the largest group left only at the end."""
+    from collections import deque
+    from types import SimpleNamespace
+
+    from dhm_posture.sweep.runner import _pick
+
+    groups = {("A",): deque(f"a{i}" for i in range(4)), ("B",): deque(f"b{i}" for i in range(2))}
+    w0, w1 = SimpleNamespace(owned=[]), SimpleNamespace(owned=[])
+    slots = [w0, w1]
+    order = [(w, _pick(w, slots, groups)) for w in (w0, w1, w0, w1, w1, w0, w1)]  # type: ignore[arg-type]
+    assert [(("w0" if w is w0 else "w1"), c) for w, c in order] == [
+        ("w0", "a0"), ("w1", "b0"), ("w0", "a1"), ("w1", "b1"),
+        ("w1", "a2"),          # B is done: w1 steals from A (it builds A's problems too)
+        ("w0", "a3"), ("w1", None)]
+    assert w0.owned == [("A",)] and w1.owned == [("B",), ("A",)]
+
+
+def test_summary_table_figures() -> None:
+    from dhm_posture.sweep.summary import format_summary
+
+    def row(m: str, st: str, lam: float | None, need: int, sup: str, code: str = "") -> dict:
+        return {"f_manikin": m, "status": st, "lambda_overall": lam, "support_needed": need,
+                "support_label": sup, "reason_code": code}
+
+    rows = [row("5F", "feasible", 0.5, 1, "l_palm@table"), row("5F", "feasible", 0.7, 0, "none"),
+            row("5F", "feasible", 0.9, 1, "l_palm@table"), row("95M", "infeasible", None, 1, "", "unstable")]
+    text = format_summary(rows, [{"name": "manikin", "set": "manikin"}])
+    lines = text.splitlines()
+    assert lines[0] == "4 cases: feasible 3, infeasible 1, error 0"
+    five_f = next(ln for ln in lines if ln.startswith("5F "))
+    assert five_f.split()[:7] == ["5F", "3", "3", "67", "%", "0.500", "0.700"] and "0.900" in five_f
+    assert "l_palm@table (2)" in five_f
+    assert next(ln for ln in lines if ln.startswith("95M ")).split()[:7] == ["95M", "1", "0", "100", "%", "-", "-"]
+    assert any(ln.split() == ["infeasible", "unstable", "1"] for ln in lines)
