@@ -21,6 +21,7 @@ import json
 import math
 import os
 import socket
+import threading
 import time
 import traceback
 from collections import OrderedDict
@@ -36,6 +37,9 @@ MODEL_CACHE_SIZE = 8
 _G = 9.81  # [m/s^2], force -> kg for the RULA/REBA load scores
 
 _MODELS: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
+#: one case at a time per process: a Dask worker with several threads would otherwise run two cases on
+#: one cached manikin (its predictor and problems are not thread-safe; CasADi holds the GIL anyway)
+_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -200,7 +204,12 @@ def run_case(payload: CasePayload) -> CaseOutcome:
     Returns:
         Its :class:`CaseOutcome` (numbers rounded to :data:`SIGNIFICANT_DIGITS` digits).
     """
-    from dhm_posture.environment.alternatives import find_postures  # heavy; workers only
+    with _LOCK:
+        return _run_case(payload)
+
+
+def _run_case(payload: CasePayload) -> CaseOutcome:
+    from dhm_posture.environment.alternatives import find_postures  # heavy: imported in workers only
     from dhm_posture.scenario import parse_scenario
 
     t0 = time.perf_counter()
