@@ -253,7 +253,8 @@ def _sole_poses(model: Any, r: PostureResult, sites: Sequence[str]) -> dict[str,
 #: fastest joint motion of the reference IK between two control steps [rad/s]
 MAX_JOINT_SPEED = 8.0
 
-#: margin kept from the joint ranges by the reference IK [rad]
+#: margin kept from the joint ranges by the per-step reference IK [rad]: a reference on a range
+#: limit has MuJoCo's limit constraint acting, a force the controller's model does not know
 ROM_MARGIN_RAD = math.radians(3.0)
 
 #: DOFs a key posture may change from the standing one (the arms: the trunk stays upright, as the
@@ -264,10 +265,11 @@ _UPPER = ("r_sternoclavicular", "r_shoulder", "r_elbow", "r_wrist",
 
 def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarray, free: list[int],
             targets: dict[str, np.ndarray], iters: int = 200, start: np.ndarray | None = None,
-            orientation: bool = True, max_change: float | None = None) -> np.ndarray:
+            orientation: bool = True, max_change: float | None = None,
+            margin: float = 0.0) -> np.ndarray:
     """``qpos0`` with the DOFs ``free`` moved so that each palm site reaches its 4x4 target (position and
     orientation): damped least squares, the null space drawn toward the solver's angles ``q_pred``,
-    the joint ranges kept; with ``max_change`` [rad] no DOF moves further than that from ``start``
+    the joint ranges less ``margin`` [rad] kept; with ``max_change`` [rad] no DOF moves further than that from ``start``
     (a warm-started IK along a path then cannot jump to another branch between two steps)."""
     import mujoco
 
@@ -276,10 +278,8 @@ def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarra
     d = mujoco.MjData(mjm)
     qadr = np.asarray(idx.qpos_adr, int)[free]
     vadr = np.asarray(idx.dof_adr, int)[free]
-    # the ranges less a margin: a reference on a range limit has MuJoCo's limit constraint acting,
-    # a force the controller's model does not know
-    lo = np.array([model.dof(model.dof_names[i]).lower for i in free]) + ROM_MARGIN_RAD
-    hi = np.array([model.dof(model.dof_names[i]).upper for i in free]) - ROM_MARGIN_RAD
+    lo = np.array([model.dof(model.dof_names[i]).lower for i in free]) + margin
+    hi = np.array([model.dof(model.dof_names[i]).upper for i in free]) - margin
     qpos = qpos0.copy()
     qpos[qadr] = np.clip(q_pred[free] if start is None else start[qadr], lo, hi)
     sites = {s: idx.site(s) for s in targets}
@@ -559,7 +559,8 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
             tg_pose[f"{lb}_palm"] = T4
         QP[i] = _ik_key(mjm, idx, model, QP[i], QP[i][hinge], free, tg_pose, iters=200 if prev is None else 15,
                         start=prev, orientation=hand_orientation,
-                        max_change=None if prev is None else MAX_JOINT_SPEED * control_dt)
+                        max_change=None if prev is None else MAX_JOINT_SPEED * control_dt,
+                        margin=ROM_MARGIN_RAD)
         prev = QP[i]
     TAU = np.array([r[1] for r in refs])
     SOLE = {s: np.array([r[2][s] for r in refs]) for s in refs[0][2]}
