@@ -17,7 +17,7 @@ from pathlib import Path
 
 from dhm_posture.sweep.runner import run_sweep
 from dhm_posture.sweep.spec import load_sweep
-from dhm_posture.sweep.store import read_run
+from dhm_posture.sweep.store import atomic_write, read_run
 from dhm_posture.sweep.summary import factors_of, format_summary
 
 NAME = "sweep"
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         return 130
     meta, rows = read_run(s.run_dir)
     text = format_summary(rows, factors_of(meta), report=spec.report.model_dump())
-    (s.run_dir / "summary.txt").write_text(text + "\n")
+    atomic_write(s.run_dir / "summary.txt", (text + "\n").encode())
     print(text)
     rate = f", {s.cases_per_s:.2f} cases/s" if s.n_solved else ""
     print(f"\nsolved {s.n_solved} cases in {s.wall_time_s:.1f} s on {s.runner}{rate}; skipped {s.n_skipped} "
