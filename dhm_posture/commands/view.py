@@ -81,7 +81,6 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
 def _build(args: argparse.Namespace, server: Any, preview: Any, env_map: bool) -> Any:
     """The :class:`~dhm_posture.viewer.PostureViewer` of ``args.source`` (attached to ``server``
     when given, else not started)."""
-    from dhm_posture.scenario import load_scenario
     from dhm_posture.viewer import PostureViewer, load_results, load_validation
 
     src: Path = args.source
@@ -94,7 +93,11 @@ def _build(args: argparse.Namespace, server: Any, preview: Any, env_map: bool) -
         validation, series = load_validation(src)
     else:
         scenario_file = src
-    built = load_scenario(scenario_file).build(args.variant) if scenario_file is not None else None
+    built = None
+    if scenario_file is not None:
+        from dhm_posture.scenario import load_scenario
+
+        built = load_scenario(scenario_file).build(args.variant)
     viewer = PostureViewer(alternatives, scenario=built, output_dir=args.out, environment_map=env_map,
                            validation=validation, series=series)
     return viewer if server is None else viewer.attach(server, preview)

@@ -6,17 +6,19 @@ import json
 import math
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dhm_posture.environment.alternatives import Alternative
 from dhm_posture.environment.meshes import Environment, EnvironmentObject
 from dhm_posture.model.human import HumanModel
-from dhm_posture.scenario import BuiltScenario
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.solve.task import Target, Task
 from dhm_posture.viewer._server import ViewerError, label_text
+
+if TYPE_CHECKING:   # scenario files (pydantic, yaml) load only when a scenario is opened
+    from dhm_posture.scenario import BuiltScenario
 
 __all__ = ["ValidationSeries", "ViewerError", "WhatIf", "alternative_label", "apply_what_if", "load_results",
            "load_validation"]

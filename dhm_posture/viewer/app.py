@@ -28,7 +28,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 import trimesh
@@ -43,11 +43,13 @@ from dhm_posture.environment.features import FeatureSet
 from dhm_posture.environment.meshes import Environment
 from dhm_posture.errors import DhmPostureError
 from dhm_posture.model.human import HumanModel
-from dhm_posture.scenario import BuiltScenario
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.viewer._data import ValidationSeries, ViewerError, WhatIf, alternative_label, apply_what_if
 from dhm_posture.viewer._geometry import arrow_mesh, capsule_mesh_local, closed_polyline, rotation_to_wxyz
 from dhm_posture.viewer._server import ResultsPreview, open_server
+
+if TYPE_CHECKING:   # scenario files (pydantic, yaml) load only when a scenario is opened
+    from dhm_posture.scenario import BuiltScenario
 
 __all__ = ["ARROW_M_PER_N", "PostureViewer", "SolveFunction"]
 
@@ -60,7 +62,7 @@ _GREY = (150, 150, 150)
 _BODY = (222, 184, 150)
 
 #: ``solve(built, progress) -> PostureSet``; ``progress(step, done, total)`` as for find_postures
-SolveFunction = Callable[[BuiltScenario, Callable[[str, int, int], None]], PostureSet]
+SolveFunction = Callable[["BuiltScenario", Callable[[str, int, int], None]], PostureSet]
 
 
 def _hex_rgb(h: str) -> tuple[int, int, int]:
