@@ -452,18 +452,28 @@ class WholeBodyController:
         first tangent is along the tangential part of the support's reference force, so that a reference
         force inside Coulomb's cone lies inside the pyramid too."""
         self.E = np.zeros((5 * self.npt, 3 * self.npt))
+        self._t1 = self._first_tangents()
         for i, c in enumerate(self.contacts):
             n = np.asarray(c.normal, float) / np.linalg.norm(c.normal)
-            fr = np.asarray(self.ref.support_forces.get(c.support, np.zeros(3)), float)
-            ft = fr - (fr @ n) * n
-            if np.linalg.norm(ft) > 1e-6 * max(1.0, float(np.linalg.norm(fr))):
-                t1 = ft / np.linalg.norm(ft)
+            t1 = self._t1[i]
+            if t1 is not None:
                 t2 = np.cross(n, t1)
             else:
                 t1, t2 = _tangents(n)
             mu = c.mu * self.k.cone_margin
             self.E[5 * i: 5 * i + 5, 3 * i: 3 * i + 3] = np.array([n, mu * n - t1, mu * n + t1, mu * n - t2,
                                                                    mu * n + t2])
+
+    def _first_tangents(self) -> list[np.ndarray | None]:
+        """Per point, the unit tangential direction of its support's reference force (None: no such force)."""
+        out: list[np.ndarray | None] = []
+        for c in self.contacts:
+            n = np.asarray(c.normal, float) / np.linalg.norm(c.normal)
+            fr = np.asarray(self.ref.support_forces.get(c.support, np.zeros(3)), float)
+            ft = fr - (fr @ n) * n
+            nt = float(np.linalg.norm(ft))
+            out.append(ft / nt if nt > 1e-6 * max(1.0, float(np.linalg.norm(fr))) else None)
+        return out
 
     def _init_contacts(self, contacts: Sequence[ContactPoint]) -> None:
         contacts = tuple(contacts)
@@ -527,7 +537,12 @@ class WholeBodyController:
         self.ref = reference
         self._set_torque_reference(reference)
         if reference.support_forces is not old:
-            self._pyramids()
+            # rebuild the pyramids only when a reference force turned (by > 0.01 rad): the cone
+            # margin leaves room for that much, and a moving reference changes its forces every step
+            new = self._first_tangents()
+            if any((a is None) != (b is None) or (a is not None and b is not None and float(a @ b) < math.cos(0.01))
+                   for a, b in zip(new, self._t1, strict=True)):
+                self._pyramids()
 
     def set_contacts(self, contacts: Sequence[ContactPoint]) -> None:
         """Replace the contact set (e.g. a hand put on a support between two task states).

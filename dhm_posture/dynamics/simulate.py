@@ -56,6 +56,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from dhm_posture.dynamics.controller import (
@@ -243,12 +244,19 @@ class _Key:
     palm: dict[str, np.ndarray]   # site -> 4x4 pose
     targets: tuple[str, ...] = ()  # the palm sites this key posture places
     whole_body: bool = False       # the solver's posture (else: standing + arms by IK)
+    lean: bool = False             # take the solver's whole-body posture (a push: the body leans)
 
 
 def _sole_poses(model: Any, r: PostureResult, sites: Sequence[str]) -> dict[str, np.ndarray]:
     P = model.site_poses(_q(r, model), root="pelvis", T_root=_frame(r, "pelvis"))
     return {s: np.asarray(P[s], float) for s in sites}
 
+
+#: the simulation model's joint ranges are the ROM widened by this [rad] (see simulate_task)
+RANGE_SLACK_RAD = math.radians(5.0)
+
+#: width (standard deviation) of the Gaussian filter smoothing the joint reference [s]
+REFERENCE_SMOOTHING_S = 0.02
 
 #: fastest joint motion of the reference IK between two control steps [rad/s]
 MAX_JOINT_SPEED = 8.0
@@ -420,7 +428,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         Tp = _frame(r, "pelvis")
         poses = model.site_poses(q, root="pelvis", T_root=Tp)
         sup = _supports(r, model)
-        return _Key(name, r, np.zeros(0), np.zeros(model.n_dof),
+        return _Key(name, r, np.zeros(0), np.array([r.torques.get(n, 0.0) for n in model.dof_names]),
                     {s["site"]: np.asarray(s["force"], float) for s in sup if s["site"].endswith("_sole")},
                     {s: np.asarray(poses[s], float) for s in ("r_palm", "l_palm")}, tuple(sites_))
 
@@ -441,6 +449,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
            if via_m is None else _vec("via_m", via_m))
     down = np.array([0.0, 0.0, -1.0])
     k_push = key("push", Task(site, Target(insert, z_axis=z_ins, x_axis=x_ins), force=force), site)
+    k_push.lean = True
     if machine == "one_hand":
         k_via = key("via", Task(site, Target(via)), site)
         k_pick = key("pick", Task(site, Target(pick, z_axis=down)), site)
@@ -475,6 +484,12 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     mjm.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     mjm.opt.impratio = float(impratio)
     mjm.opt.noslip_iterations = int(noslip_iterations)
+    # the solver's postures sit on range limits (straight knees, an extended wrist...): there MuJoCo's
+    # range constraint acts, a force the controller's model does not know, and it fights it (the
+    # knee saturates). The references stay inside the ranges; MuJoCo's ranges get a margin.
+    jnt = mjm.dof_jntid[np.asarray(idx.dof_adr, int)]
+    mjm.jnt_range[jnt, 0] -= RANGE_SLACK_RAD
+    mjm.jnt_range[jnt, 1] += RANGE_SLACK_RAD
     fadr = int(mjm.jnt_qposadr[int(mjm.dof_jntid[idx.free_dof_adr])])
     k_idle.qpos = idx.qpos(model, _q(k_idle.result, model), root="pelvis", T_root=_frame(k_idle.result, "pelvis"),
                            nq=mjm.nq)
@@ -490,7 +505,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         same = all(np.linalg.norm(feet[s][:3, 3] - feet0[s][:3, 3]) < 0.005 and
                    np.linalg.norm(rotation_error(feet0[s][:3, :3], feet[s][:3, :3])) < math.radians(3) for s in feet)
         qk = None
-        if k.result.feasible:   # the solver's whole-body posture (it may lean into a push)
+        if k.result.feasible and k.lean:   # the solver's whole-body posture: it leans into the push
             qk = idx.qpos(model, _q(k.result, model), root="pelvis", T_root=_frame(k.result, "pelvis"), nq=mjm.nq)
             if not same:   # it turned or moved the free foot a little: put that foot back by its leg's IK
                 moved = [s for s in feet if np.linalg.norm(feet[s][:3, 3] - feet0[s][:3, 3]) >= 1e-4 or
@@ -562,6 +577,12 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
                         max_change=None if prev is None else MAX_JOINT_SPEED * control_dt,
                         margin=ROM_MARGIN_RAD)
         prev = QP[i]
+    # the per-step IK is not smooth to the second derivative (its warm start, rate limit and range
+    # clipping): a zero-phase Gaussian filter of REFERENCE_SMOOTHING_S before the central differences
+    # (unfiltered, the planned accelerations reach hundreds of rad/s^2 and rock the body)
+    sigma = REFERENCE_SMOOTHING_S / control_dt
+    QP = gaussian_filter1d(QP, sigma, axis=0, mode="nearest")
+    QP = np.array([_normalise_quat(x, fadr) for x in QP])
     TAU = np.array([r[1] for r in refs])
     SOLE = {s: np.array([r[2][s] for r in refs]) for s in refs[0][2]}
     hadr = np.asarray(idx.qpos_adr, int)
