@@ -8,6 +8,7 @@ Modules:
     controller  whole-body controller: feedforward and feedback QPs per control step (App. B)
     validate    time-domain validation of a static posture: hold it in MuJoCo and judge it
     fsm         task state machines (sec. 3.7, Table 2): hand references, push forces, fingers
+    simulate    a full insert-fitting cycle from standing under the controller (simulate_task)
 
 ``mujoco`` is imported only when a model is compiled (:func:`build_mujoco`).
 """
@@ -15,6 +16,7 @@ Modules:
 from dhm_posture.dynamics.controller import ControllerGains, ControllerWeights, WholeBodyController
 from dhm_posture.dynamics.fsm import State, TaskMachine, TaskMachineError, one_hand_insert_fitting
 from dhm_posture.dynamics.mjcf import MjcfError, MjcfIndex, build_mujoco, convex_pieces, to_mjcf
+from dhm_posture.dynamics.simulate import SimulationError, SimulationResult, simulate_task
 from dhm_posture.dynamics.trajectory import (
     MinJerkTrajectory,
     PoseTrajectory,
@@ -32,6 +34,8 @@ __all__ = [
     "MjcfError",
     "MjcfIndex",
     "PoseTrajectory",
+    "SimulationError",
+    "SimulationResult",
     "State",
     "TaskMachine",
     "TaskMachineError",
@@ -43,6 +47,7 @@ __all__ = [
     "build_mujoco",
     "convex_pieces",
     "one_hand_insert_fitting",
+    "simulate_task",
     "to_mjcf",
     "todorov",
     "todorov_pose",

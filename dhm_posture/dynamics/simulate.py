@@ -13,25 +13,34 @@ References (what the controller tracks each control step):
   velocities, :mod:`~dhm_posture.dynamics.trajectory`), and during the push its force ramp as the
   feedforward wrench;
 * the joint posture (sec. 3.3 item 3; the paper holds one reference posture, we move it, since
-  an arms-down posture fights every reach): whole-body static postures of the solver at the key
-  poses -- standing (no task), the reach's via point, the pick, and the insertion point with the
-  push force -- with the free foot of the stance pinned at its neutral place (a 2 mm region; when
-  the solver still turns that foot, its leg is put back by IK; when that fails, the key posture is
-  the standing one with the arms moved by IK). They are joined by minimum-jerk segments with the
-  hand's passage times: the body takes the push posture (leaning into the force) during Position
-  and holds it through Push and Release. On top of that blend, the arms follow the hand reference
-  exactly: damped-least-squares IK of the machine's hand poses at every control step (warm-started,
-  null space drawn toward the blend), so the posture task never fights the hand task. The COM and
-  the thorax and head orientations are those of this joint reference (forward kinematics); its
-  velocities and accelerations come from central differences on the control grid. The reference
-  torques are zero (the gravity-compensation objective then minimises torques) and the sole
-  forces those of the standing posture;
+  an arms-down posture fights every reach): key postures joined by minimum-jerk segments with the
+  hand's passage times. Standing is the static solver's posture without a task; the push posture
+  is the solver's whole-body posture for the insertion pose and force (it leans into the push),
+  with the free foot of the stance pinned at its neutral place (a 2 mm region; when the solver
+  still turns that foot, its leg is put back by IK; when that fails, the standing posture with the
+  arms moved by IK is used). The other key postures (via point, pick, hand-over) are the standing
+  posture with the arms moved by IK to the solver's hand pose: the solver's own postures for them
+  shift the pelvis for nothing, and swaying the whole body within a 0.8 s reach rocks it. The body
+  takes the push posture during Position and holds it through Push and Release. On top of that
+  blend, the arms follow the hand reference exactly: damped-least-squares IK of the machine's hand
+  poses at every control step (warm-started, rate-limited to :data:`MAX_JOINT_SPEED`, kept
+  :data:`ROM_MARGIN_RAD` inside the ranges, null space drawn toward the blend), so the posture task
+  does not fight the hand task. The result is smoothed (Gaussian, :data:`REFERENCE_SMOOTHING_S`);
+  its velocities and accelerations come from central differences on the control grid, and the
+  COM and the thorax and head orientations from its forward kinematics. The reference torques
+  (gravity-compensation objective) are the solver's static torques of the key poses, blended
+  (for an IK key posture: those of the solver's own posture for that hand pose), the sole forces
+  those of the standing and push postures;
 * contacts: both soles (four corners of each sole box) throughout. The push is not a contact of
   the controller: the force the hand exerts on the insert is known (the scenario's task force), so
   the environment's reaction is applied to the palm as an external force (``xfrc_applied``, the
   ramped force, every physics step) and the controller uses it as its feedforward wrench (B.12).
   For the same reason the pushing arm (hand and forearm) does not collide with the workstation
-  (its capsule would otherwise hit the insert and the support it pushes on, a second reaction).
+  (its capsule would otherwise hit the insert and the support it pushes on, a second reaction);
+* MuJoCo's joint ranges are the ROM widened by :data:`RANGE_SLACK_RAD`: the solver's postures sit
+  on range limits (straight knees, an extended wrist), where MuJoCo's range constraint would act
+  with a force the controller does not model (it then fights it until a joint saturates). The
+  body starts :data:`~dhm_posture.dynamics.validate.INITIAL_SINK_M` low, as in validation.
 
 Judgement (:class:`SimulationResult`): the cycle is *completed* when every state of the machine
 was entered, the palm stayed within ``hand_tolerance_m`` of the insertion point while the push
@@ -56,7 +65,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from dhm_posture.dynamics.controller import (
@@ -89,7 +97,8 @@ from dhm_posture.solve.result import PostureResult, json_safe
 if TYPE_CHECKING:
     from dhm_posture.scenario import BuiltScenario
 
-__all__ = ["MACHINES", "SimulationError", "SimulationResult", "seed000_reference", "simulate_task"]
+__all__ = ["MACHINES", "MAX_JOINT_SPEED", "RANGE_SLACK_RAD", "REFERENCE_SMOOTHING_S", "ROM_MARGIN_RAD",
+           "SimulationError", "SimulationResult", "seed000_reference", "simulate_task"]
 
 #: task state machines :func:`simulate_task` knows
 MACHINES = ("one_hand", "two_hand", "hand_tool")
@@ -395,6 +404,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         SimulationError: an unknown machine, bad times or points, a working hand that is not a palm.
     """
     import mujoco
+    from scipy.ndimage import gaussian_filter1d
 
     from dhm_posture.solve import PosturePredictor, Target, Task
 
