@@ -167,7 +167,10 @@ def test_two_hand_cycle_completes() -> None:
     r = simulate_task(SCENARIO, "insert_06", machine="two_hand", series=False)
     assert r.completed, r.reason
     assert r.states_reached == ["idle", "reach", "grasp", "position", "push", "release", "idle"]
-    # OCRA of the right limb: NTC 3 (grasp at the hand-over, position, push), CT = the machine's 4.6 s
+    # OCRA of the right limb: NTC 3 (grasp at the hand-over, position, push), CT = the machine's 4.6 s,
+    # D = 0.41 min of Table 4 -> ATA = round(3 * 60 / 4.6 * 0.41) = round(16.04) = 16
     assert r.ocra["ntc"] == 3 and r.ocra["cycle_time_s"] == pytest.approx(4.6)
     assert r.ocra["frequency_per_min"] == pytest.approx(3 * 60 / 4.6)
+    assert r.ocra["duration_min"] == seed000_reference()["ocra_table4"]["duration_min"] == 0.41
+    assert r.ocra["ata"] == 16
     assert r.wrist_torques["r_wrist_flexion"]["max_nm"] < seed000_reference()["admissible_torques"]["wrist_flexion_nm"]

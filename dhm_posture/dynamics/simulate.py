@@ -49,8 +49,8 @@ force was above half its peak, the manikin did not fall (pelvis/COM drop below
 ``settle_s`` (the contact settling of the first steps). The OCRA index of the working limb is
 computed from the simulated cycle (:func:`~dhm_posture.assess.ocra.ocra_from_time_series`: Po_M
 from the joint angles, Fo_M from the simulated torques as % of strength), with the cycle time of
-the machine and, as in the paper's Table 3, its net duration D and multipliers Du_M, Rc_M, Ad_M
-(``assess/data/seed000_insert_fitting.toml``).
+the machine and, as in the paper's table of that machine (Table 3 one hand, 4 two hands, 5 tool),
+its net duration D and multipliers Du_M, Rc_M, Ad_M (``assess/data/seed000_insert_fitting.toml``).
 """
 
 from __future__ import annotations
@@ -763,7 +763,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
                       "capacity_ratio": float(cap[j])}
     elbow = float(peak[names.index(f"{limb}_elbow_flexion")])
     # ---- OCRA of the working limb from the simulated cycle
-    ocra = _ocra(model, fsm, limb, T_, Q_, TAU_, lo, hi, control_dt)
+    ocra = _ocra(model, fsm, limb, T_, Q_, TAU_, lo, hi, control_dt, _OCRA_TABLE[machine])
     series_kw: dict[str, Any] = {}
     if series:
         series_kw = {"t": T_.tolist(), "state": ST_[:m_], "joint_angles": Q_.tolist(), "torques": TAU_.tolist(),
@@ -786,12 +786,16 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         dof_names=names, **series_kw)
 
 
+#: the paper's OCRA table of each machine (D, Du_M, Rc_M, Ad_M are taken from it)
+_OCRA_TABLE = {"one_hand": "ocra_table3", "two_hand": "ocra_table4", "hand_tool": "ocra_table5"}
+
+
 def _ocra(model: Any, fsm: TaskMachine, limb: str, t: np.ndarray, q: np.ndarray, tau: np.ndarray,
-          lo: np.ndarray, hi: np.ndarray, control_dt: float) -> dict[str, Any]:
+          lo: np.ndarray, hi: np.ndarray, control_dt: float, table: str = "ocra_table3") -> dict[str, Any]:
     """OCRA of ``limb`` from the simulated cycle (see the module docstring)."""
     from dhm_posture.assess.ocra import OcraMultipliers, OcraTask, ocra_from_time_series, ocra_index
 
-    ref = seed000_reference()["ocra_table3"]
+    ref = seed000_reference()[table]
     cycle = t <= fsm.duration + 1e-9
     if not cycle.any():
         return {}
@@ -812,5 +816,5 @@ def _ocra(model: Any, fsm: TaskMachine, limb: str, t: np.ndarray, q: np.ndarray,
                            duration=float(ref["duration_multiplier"]))
     r = ocra_index(ntc, ct, float(ref["duration_min"]), mult, limb="right" if limb == "r" else "left",
                    inputs={**ts.inputs, "technical_actions": list(TECHNICAL_ACTIONS),
-                           "source": "Po_M, Fo_M: simulated cycle; D, Du_M, Rc_M, Ad_M: seed 000 Table 3"})
+                           "source": f"Po_M, Fo_M: simulated cycle; D, Du_M, Rc_M, Ad_M: seed 000 {ref['source']}"})
     return r.to_dict()
