@@ -36,11 +36,11 @@ def test_local_pool_and_dask_local_cluster_store_identical_results(tmp_path: Pat
     assert [r["case_id"] for r in ra] == [f"c{i:05d}" for i in range(12)]
     for x, y in zip(ra, rb, strict=True):
         assert x == y, x["case_id"]
-    # the sweep answers the question it was built for: support at the base table height, none at 1.0 m
+    # the sweep answers the question it was built for: support at the base table height, none at 1.0, 1.1 m
     for r in ra:
         assert r["status"] == "feasible", r
         assert bool(r["support_needed"]) == (r["factors"]["table_height_m"] == 0.75), r
-        assert (r["support_label"] == "none") == (r["factors"]["table_height_m"] == 1.0), r
+        assert (r["support_label"] == "none") == (r["factors"]["table_height_m"] != 0.75), r
     # stored figures are those of the posture file (read back independently of the store)
     _, rows = read_run(a.run_dir)
     for r in rows:
