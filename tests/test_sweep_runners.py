@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from dhm_posture.assess import compressive_forces
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.sweep import load_sweep, run_sweep
 from dhm_posture.sweep.store import COMPARED_COLUMNS, read_run
@@ -54,5 +55,13 @@ def test_local_pool_and_dask_local_cluster_store_identical_results(tmp_path: Pat
         assert r["lambda_joint"] == json.loads(json.dumps(dict(sorted(lj.items()))))
         assert r["max_joint_lambda"] == max(v for v in lj.values() if v is not None)
         assert p.task["force"] == pytest.approx([r["factors"]["push_N"], 0.0, 0.0], abs=1e-9)
+        # the compressive-force figure, recomputed from the posture file (manikin rebuilt from it)
+        jcs = compressive_forces(p, [("r_palm", p.task["force"])]) if any(p.task["force"]) else []
+        if jcs:
+            w = max(jcs, key=lambda j: abs(j.compressive_N) / j.compressive_max_N)
+            assert (r["compression_joint"], r["compression_level"]) == (w.joint, w.compressive_level)
+            assert r["compression_ratio"] == rounded(abs(w.compressive_N) / w.compressive_max_N)
+        else:
+            assert (r["compression_ratio"], r["compression_level"]) == (0.0, "LOW")
         sup = sorted(c.site for c in p.contacts if c.surface != "floor")
         assert sup == sorted(s.split("@")[0] for s in r["supports"])

@@ -10,7 +10,8 @@ Three PNG figures (matplotlib, Agg backend) and ``sweep_report.html`` next to th
 * ``supports.png`` - the supports of the best postures: cases per support combination, stacked by group.
 
 The page holds the terminal summary, the figures and the table of cases (factors, status,
-supports, lambda_overall, ZMP margin, RULA / REBA, the posture file, the reason).
+supports, lambda_overall, ZMP margin, RULA / REBA, the joint compressive-force level, the posture
+file, the reason).
 """
 
 from __future__ import annotations
@@ -211,7 +212,7 @@ def write_sweep_report(run_dir: str | Path, out_dir: str | Path | None = None) -
                                                                  f"({meta.get('spec_hash', '')[:12]})")
     fnames = [f["name"] for f in factors]
     head = ["case", *fnames, "status", "supports", "lambda_overall", "ZMP margin [mm]", "max joint", "RULA",
-            "REBA", "posture", "reason"]
+            "REBA", "compression", "posture", "reason"]
     body = []
     rel = os.path.relpath(run, out)
     for r in rows:
@@ -223,7 +224,10 @@ def write_sweep_report(run_dir: str | Path, out_dir: str | Path | None = None) -
         cells = [_cell(r["case_id"]), *(_cell(r[f"f_{n}"]) for n in fnames), _cell(r["status"]),
                  _cell(r["support_label"] or "-"), _cell(r["lambda_overall"]), _cell(margin),
                  _cell(f"{r['max_joint']} {r['max_joint_lambda']:.3f}" if r["max_joint_lambda"] is not None else None),
-                 _cell(r["rula_grand"]), _cell(r["reba_score"]), link, _cell(r["reason"] or "")]
+                 _cell(r["rula_grand"]), _cell(r["reba_score"]),
+                 _cell(f"{r['compression_level']} {r['compression_joint']} {r['compression_ratio']:.2f}"
+                       if r.get("compression_ratio") is not None and r.get("compression_joint") else
+                       r.get("compression_level")), link, _cell(r["reason"] or "")]
         body.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
     imgs = "".join(f'<figure><img src="{k}" alt="{html.escape(v)}"><figcaption>{html.escape(v)}</figcaption></figure>'
                    for k, v in figs.items() if rows)

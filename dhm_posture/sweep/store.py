@@ -55,7 +55,8 @@ _RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
     ("n_feasible", "INTEGER"), ("n_rejected", "INTEGER"), ("lambda_overall", "REAL"),
     ("lambda_unsupported", "REAL"), ("fsr_margin_m", "REAL"), ("equilibrium_margin", "REAL"),
     ("lambda_joint", "TEXT"), ("max_joint", "TEXT"), ("max_joint_lambda", "REAL"), ("rula_grand", "INTEGER"),
-    ("reba_score", "INTEGER"), ("posture_file", "TEXT"), ("posture_sha256", "TEXT"), ("posture_digest", "TEXT"),
+    ("reba_score", "INTEGER"), ("compression_joint", "TEXT"), ("compression_ratio", "REAL"),
+    ("compression_level", "TEXT"), ("posture_file", "TEXT"), ("posture_sha256", "TEXT"), ("posture_digest", "TEXT"),
     ("solve_time_s", "REAL"), ("worker", "TEXT"), ("finished_at", "TEXT"),
 )
 #: columns that differ between runs of the same case (times, worker, the file hash, which covers the
@@ -126,6 +127,11 @@ class SweepStore:
         with self.conn:
             self.conn.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
             self.conn.execute(f"CREATE TABLE IF NOT EXISTS cases ({', '.join(cols)})")
+            # a database written by an older version: add the result columns it lacks (empty there)
+            have = {r[1] for r in self.conn.execute("PRAGMA table_info(cases)").fetchall()}
+            for c, t in _RESULT_COLUMNS:
+                if c not in have:
+                    self.conn.execute(f"ALTER TABLE cases ADD COLUMN {c} {t.replace(' NOT NULL', '')}")
             old = self.conn.execute("SELECT value FROM meta WHERE key = 'spec_hash'").fetchone()
             if old is not None and old[0] != h:
                 raise SweepError(self.path, [("", (f"this database belongs to a sweep with spec hash {old[0][:12]}, "
@@ -236,6 +242,8 @@ class SweepStore:
                    fsr_margin_m=out.fsr_margin_m, equilibrium_margin=out.equilibrium_margin,
                    lambda_joint=json.dumps(out.lambda_joint, sort_keys=True), max_joint=out.max_joint,
                    max_joint_lambda=out.max_joint_lambda, rula_grand=out.rula_grand, reba_score=out.reba_score,
+                   compression_joint=out.compression_joint, compression_ratio=out.compression_ratio,
+                   compression_level=out.compression_level,
                    posture_file=file, posture_sha256=sha, posture_digest=out.posture_digest or None,
                    solve_time_s=round(out.solve_time_s, 4), worker=out.worker,
                    finished_at=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))

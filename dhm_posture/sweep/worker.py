@@ -87,6 +87,10 @@ class CaseOutcome:
         lambda_joint: per-joint effort of the best posture [-].
         max_joint, max_joint_lambda: the most loaded joint and its effort.
         rula_grand, reba_score: RULA grand score and REBA score of the best posture (worse side).
+        compression_joint, compression_ratio, compression_level: the joint whose compressive force
+            from the task force is the largest share of its documented maximum (Fortini et al. eq. 4,
+            :func:`~dhm_posture.assess.compressive_forces`), that share [-] and its LOW / MEDIUM / HIGH
+            level (ratio 0 and LOW without a task force).
         posture_json: the best posture's :class:`~dhm_posture.solve.result.PostureResult` JSON
             (empty for an error).
         posture_digest: sha256 of that posture without its wall times, numbers rounded to
@@ -118,6 +122,9 @@ class CaseOutcome:
     max_joint_lambda: float | None = None
     rula_grand: int | None = None
     reba_score: int | None = None
+    compression_joint: str = ""
+    compression_ratio: float | None = None
+    compression_level: str = ""
     posture_json: str = ""
     posture_digest: str = ""
     solve_time_s: float = 0.0
@@ -195,6 +202,22 @@ def _assess(result: Any, force_N: Any) -> tuple[int | None, int | None]:
     return max(s.grand for s in ru.values()), max(s.score for s in rb.values())
 
 
+def _compression(result: Any, site: str, force: Any, model: Any) -> tuple[str, float | None, str]:
+    from dhm_posture.assess.compressive import compressive_forces
+
+    f = [float(x) for x in force]
+    if not any(f):
+        return "", 0.0, "LOW"
+    try:
+        jcs = compressive_forces(result, [(site, f)], model=model)
+    except Exception:  # noqa: BLE001 - an assessment that cannot score a posture leaves the figures empty
+        return "", None, ""
+    if not jcs:
+        return "", 0.0, "LOW"
+    worst = max(jcs, key=lambda j: abs(j.compressive_N) / j.compressive_max_N)
+    return worst.joint, rounded(abs(worst.compressive_N) / worst.compressive_max_N), str(worst.compressive_level)
+
+
 def run_case(payload: CasePayload) -> CaseOutcome:
     """Solve one case; never raises for the case's own problems (they become the outcome).
 
@@ -223,6 +246,10 @@ def _run_case(payload: CasePayload) -> CaseOutcome:
         ps = find_postures(model, built.task, built.environment, stance=built.stance, options=built.options,
                            selection=built.selection)
         out = _summarise(base, ps, built.task.force)
+        best = ps.feasible[0] if ps.feasible else ps.alternatives[0]
+        if best.result.joint_angles:
+            cj, cr, cl = _compression(best.result, built.task.end_effector, built.task.force, model)
+            out = replace(out, compression_joint=cj, compression_ratio=cr, compression_level=cl)
     except Exception as exc:  # noqa: BLE001 - a failing case is recorded and the sweep goes on
         out = replace(base, status="error", reason_code=type(exc).__name__,
                       reason=f"{type(exc).__name__}: {exc}".strip()[:2000])
