@@ -42,6 +42,19 @@ References (what the controller tracks each control step):
   with a force the controller does not model (it then fights it until a joint saturates). The
   body starts :data:`~dhm_posture.dynamics.validate.INITIAL_SINK_M` low, as in validation.
 
+The paper's way, ``posture="emergent"``: De Magistris et al. use no static posture optimiser;
+the whole-body posture emerges from the controller's weighted tasks (sec. 3.3, sec. 4: com 1e4,
+thorax orientation 1e3 toward the initial one, head 1e2, hand 5e3, one reference joint posture
+10). In that mode the key postures are made the same way, kinematically: the standing posture
+with the arms moved to the palm pose (multi-start damped least squares: the solver's angles, the
+standing ones, mid-range arm angles), then a Gauss-Newton solve of those weighted tasks over every
+DOF with the feet held; the COM target keeps the centre of pressure where it is when standing
+(under the push the body's COM moves forward by the moment of the hand's reaction / weight); the
+reference torques and sole forces are the inverse statics of that posture (the least
+capacity-relative torques over the sole-force distributions inside the friction pyramids).
+The thorax and head references stay those of standing. (The paper's head follows the hand; it is
+kept upright here.)
+
 Judgement (:class:`SimulationResult`): the cycle is *completed* when every state of the machine
 was entered, the palm stayed within ``hand_tolerance_m`` of the insertion point while the push
 force was above half its peak, the manikin did not fall (pelvis/COM drop below
@@ -97,11 +110,14 @@ from dhm_posture.solve.result import PostureResult, json_safe
 if TYPE_CHECKING:
     from dhm_posture.scenario import BuiltScenario
 
-__all__ = ["MACHINES", "MAX_JOINT_SPEED", "RANGE_SLACK_RAD", "REFERENCE_SMOOTHING_S", "ROM_MARGIN_RAD",
+__all__ = ["KEY_TOLERANCE", "MACHINES", "MAX_JOINT_SPEED", "POSTURE_MODES", "RANGE_SLACK_RAD", "REFERENCE_SMOOTHING_S", "ROM_MARGIN_RAD",
            "SimulationError", "SimulationResult", "seed000_reference", "simulate_task"]
 
 #: task state machines :func:`simulate_task` knows
 MACHINES = ("one_hand", "two_hand", "hand_tool")
+
+#: how :func:`simulate_task` sets the body's reference posture (see its docstring)
+POSTURE_MODES = ("emergent", "predicted")
 
 
 class SimulationError(DhmPostureError, ValueError):
@@ -120,7 +136,8 @@ class SimulationResult:
     """Outcome of :func:`simulate_task`; plain data (JSON via :meth:`to_json`, NaN as ``null``).
 
     Attributes:
-        scenario, variant, machine: what was simulated.
+        scenario, variant, machine: what was simulated; posture: the key-posture mode
+            (``"predicted"`` or ``"emergent"``, see :func:`simulate_task`).
         completed: the cycle completed (see the module docstring); reason: the failed checks.
         states_reached: names of the states entered by the working limb, in order.
         duration_s: simulated time [s]; control_dt_s, physics_dt_s: steps [s].
@@ -147,13 +164,15 @@ class SimulationResult:
             (applied), com [m]: (steps x n) series; contact_forces: per sole, (steps x 3) [N]
             measured in MuJoCo, plus ``other`` (every other body-world contact, summed);
             hand_position, hand_reference: working palm (steps x 3) [m]; hand_error_m: their
-            distance [m]; push_force: the applied push force (steps x 3) [N]; pelvis_pose: the
+            distance [m]; other_hand_position: the other palm (the left one for a right-hand
+            push) (steps x 3) [m]; push_force: the applied push force (steps x 3) [N]; pelvis_pose: the
             pelvis position [m] and orientation quaternion (w, x, y, z) (steps x 7).
     """
 
     scenario: str
     variant: str | None
     machine: str
+    posture: str
     completed: bool
     reason: str
     states_reached: list[str]
@@ -188,11 +207,12 @@ class SimulationResult:
     hand_position: list[list[float]] = field(default_factory=list)
     hand_reference: list[list[float]] = field(default_factory=list)
     hand_error_m: list[float] = field(default_factory=list)
+    other_hand_position: list[list[float]] = field(default_factory=list)
     push_force: list[list[float]] = field(default_factory=list)
     pelvis_pose: list[list[float]] = field(default_factory=list)
 
     _SERIES = ("t", "state", "joint_angles", "torques", "com", "contact_forces", "hand_position",
-               "hand_reference", "hand_error_m", "push_force", "pelvis_pose")
+               "hand_reference", "hand_error_m", "other_hand_position", "push_force", "pelvis_pose")
 
     def summary(self) -> dict[str, Any]:
         """The figures without the time series (JSON-compatible)."""
@@ -327,6 +347,184 @@ def _ik_key(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, q_pred: np.ndarra
     return qpos
 
 
+def _palm_error(mjm: Any, idx: Any, qpos: np.ndarray, targets: dict[str, np.ndarray]) -> tuple[float, float]:
+    """Largest palm position error [m] and orientation error [rad] of ``qpos`` against the 4x4 ``targets``."""
+    import mujoco
+
+    d = mujoco.MjData(mjm)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(mjm, d)
+    ep = er = 0.0
+    for s, T in targets.items():
+        sid = idx.site(s)
+        ep = max(ep, float(np.linalg.norm(T[:3, 3] - d.site_xpos[sid])))
+        er = max(er, float(np.linalg.norm(rotation_error(T[:3, :3], d.site_xmat[sid].reshape(3, 3)))))
+    return ep, er
+
+
+#: a key posture's palm pose counts as reached by the arm IK within these [m], [rad]
+KEY_TOLERANCE = (0.002, math.radians(2.0))
+
+
+def _ik_key_multistart(mjm: Any, idx: Any, model: Any, qpos0: np.ndarray, seeds: Sequence[np.ndarray],
+                       free: list[int], targets: dict[str, np.ndarray]) -> np.ndarray:
+    """Arm IK (:func:`_ik_key`) of a key posture from several seeds (hinge-order angles; each is also its
+    null-space target): the first result that reaches every palm target within :data:`KEY_TOLERANCE`,
+    else the one with the smallest error (position [m] + 0.1 m/rad x orientation). Damped least squares
+    is local: from a straight arm (the standing one, or a straight-armed solver posture) it can stay on
+    a branch where the wrist sits on its range limit and the palm pose is not reached, while a bent
+    elbow reaches it."""
+    best, best_e = None, math.inf
+    for seed in seeds:
+        q = _ik_key(mjm, idx, model, qpos0, seed, free, targets)
+        ep, er = _palm_error(mjm, idx, q, targets)
+        if ep <= KEY_TOLERANCE[0] and er <= KEY_TOLERANCE[1]:
+            return q
+        e = ep + 0.1 * er
+        if e < best_e:
+            best, best_e = q, e
+    return best if best is not None else qpos0.copy()
+
+
+#: task weights of the emergent key postures' whole-body IK: those of the controller (sec. 4: com 1e4,
+#: thorax 1e3, hand 5e3, head 1e2, posture 10); the feet are held (they do not step)
+_FEET_WEIGHT = 1e6
+
+
+def _task_ik(mjm: Any, idx: Any, model: Any, qpos_init: np.ndarray, qpos_posture: np.ndarray,
+             palm: dict[str, np.ndarray], feet: dict[str, np.ndarray], com_xy: np.ndarray,
+             weights: ControllerWeights, iters: int = 60, margin: float = 0.0) -> np.ndarray:
+    """Whole-body posture from the controller's weighted tasks (kinematic, Gauss-Newton from ``qpos_init``).
+
+    Minimises ``sum_i w_i |e_i|^2`` over every DOF (the floating base too): the feet at their poses
+    ``feet`` (site -> 4x4, weight :data:`_FEET_WEIGHT`), the COM's horizontal position at ``com_xy``
+    (``weights.com``), the thorax and head orientations of ``qpos_posture`` (``weights.thorax``,
+    ``weights.head``), each palm site at its 4x4 pose (``weights.hand``; orientation residual x 0.1
+    m/rad) and the joint angles toward ``qpos_posture`` (``weights.posture``, [rad]); hinge angles kept
+    ``margin`` inside the ranges.
+    """
+    import mujoco
+
+    d = mujoco.MjData(mjm)
+    nv = mjm.nv
+    a = np.asarray(idx.dof_adr, int)
+    qadr = np.asarray(idx.qpos_adr, int)
+    lo = np.array([model.dof(n).lower for n in model.dof_names]) + margin
+    hi = np.array([model.dof(n).upper for n in model.dof_names]) - margin
+    d.qpos[:] = qpos_posture
+    mujoco.mj_kinematics(mjm, d)
+    thorax, head, pelvis = idx.body("thorax"), idx.body("head"), idx.body("pelvis")
+    R_th, R_hd = d.xmat[thorax].reshape(3, 3).copy(), d.xmat[head].reshape(3, 3).copy()
+    qpos = qpos_init.copy()
+    jp, jr = np.zeros((3, nv)), np.zeros((3, nv))
+    Jcom = np.zeros((3, nv))
+    for _ in range(iters):
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(mjm, d)
+        mujoco.mj_comPos(mjm, d)
+        rows: list[tuple[np.ndarray, np.ndarray, float]] = []
+        for s, T in feet.items():
+            sid = idx.site(s)
+            mujoco.mj_jacSite(mjm, d, jp, jr, sid)
+            rows.append((np.vstack([jp, jr]), np.concatenate(
+                [T[:3, 3] - d.site_xpos[sid], rotation_error(T[:3, :3], d.site_xmat[sid].reshape(3, 3))]),
+                _FEET_WEIGHT))
+        mujoco.mj_jacSubtreeCom(mjm, d, Jcom, pelvis)
+        rows.append((Jcom[:2].copy(), com_xy - d.subtree_com[pelvis][:2], weights.com))
+        for body, R, w in ((thorax, R_th, weights.thorax), (head, R_hd, weights.head)):
+            mujoco.mj_jacBody(mjm, d, None, jr, body)
+            rows.append((jr.copy(), rotation_error(R, d.xmat[body].reshape(3, 3)), w))
+        for s, T in palm.items():
+            sid = idx.site(s)
+            mujoco.mj_jacSite(mjm, d, jp, jr, sid)
+            rows.append((np.vstack([jp, 0.1 * jr]), np.concatenate(
+                [T[:3, 3] - d.site_xpos[sid], 0.1 * rotation_error(T[:3, :3], d.site_xmat[sid].reshape(3, 3))]),
+                weights.hand))
+        P = np.zeros((len(a), nv))
+        P[np.arange(len(a)), a] = 1.0
+        rows.append((P, qpos_posture[qadr] - qpos[qadr], weights.posture))
+        H = 1e-3 * np.eye(nv)
+        g = np.zeros(nv)
+        for J, e, w in rows:
+            H += w * J.T @ J
+            g += w * J.T @ e
+        dq = np.linalg.solve(H, g)
+        mujoco.mj_integratePos(mjm, qpos, dq, 1.0)
+        qpos[qadr] = np.clip(qpos[qadr], lo, hi)
+        if np.linalg.norm(dq) < 1e-7:
+            break
+    return qpos
+
+
+def _com_for_cop(com0: np.ndarray, palm_forces: Sequence[tuple[np.ndarray, np.ndarray]], mass: float) -> np.ndarray:
+    """Horizontal COM position [m] that keeps the centre of pressure at the standing COM's projection
+    ``com0[:2]`` while the palms exert ``(position [m], force on the environment [N])`` (statics: the
+    moment of the reactions about that point is balanced by the weight)."""
+    c = np.array([com0[0], com0[1], 0.0])
+    M = np.zeros(3)
+    for p, F in palm_forces:
+        M += np.cross(np.asarray(p, float) - c, -np.asarray(F, float))
+    mg = mass * 9.81
+    return np.array([com0[0] - M[1] / mg, com0[1] + M[0] / mg])
+
+
+def _static_reference(mjm: Any, idx: Any, qpos: np.ndarray, points: Sequence[Any],
+                      palm_forces: dict[int, np.ndarray], tau_lo: np.ndarray, tau_hi: np.ndarray
+                      ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Static torques and sole forces of the posture ``qpos`` at rest (MuJoCo inverse statics).
+
+    Gravity (``qfrc_bias`` at rest) and the forces the palms exert (``palm_forces``: site id -> force
+    on the environment [N], world) are balanced by the contact points' forces; of the distributions
+    that hold the floating base in equilibrium inside the friction pyramids (slope mu), the one with
+    the least sum of squared torques relative to the DOFs' capacities. Returns ``(torques (hinge
+    order) [N m], {support: force on the body [N]})``; on a QP failure the least-squares torques
+    without the friction constraints are returned.
+    """
+    import mujoco
+
+    from dhm_posture.dynamics.controller import _Qp, _tangents
+
+    d = mujoco.MjData(mjm)
+    d.qpos[:] = qpos
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(mjm, d)
+    nv = mjm.nv
+    a = np.asarray(idx.dof_adr, int)
+    b = np.arange(idx.free_dof_adr, idx.free_dof_adr + 6)
+    e = d.qfrc_bias.copy()
+    jp = np.zeros((3, nv))
+    for sid, F in palm_forces.items():
+        mujoco.mj_jacSite(mjm, d, jp, None, sid)
+        e -= jp.T @ (-np.asarray(F, float))
+    npt = len(points)
+    Jc = np.zeros((3 * npt, nv))
+    E = np.zeros((5 * npt, 3 * npt))
+    for i, c in enumerate(points):
+        p = d.xpos[c.body] + d.xmat[c.body].reshape(3, 3) @ c.local
+        mujoco.mj_jac(mjm, d, jp, None, p, c.body)
+        Jc[3 * i: 3 * i + 3] = jp
+        n = np.asarray(c.normal, float) / np.linalg.norm(c.normal)
+        t1, t2 = _tangents(n)
+        E[5 * i: 5 * i + 5, 3 * i: 3 * i + 3] = np.array([n, c.mu * n - t1, c.mu * n + t1, c.mu * n - t2,
+                                                          c.mu * n + t2])
+    # tau = e[a] - Jc[:, a]^T f ; base: e[b] - Jc[:, b]^T f = 0
+    scale = np.maximum(0.5 * (tau_hi - tau_lo), 1.0)
+    Da = -Jc[:, a].T / scale[:, None]
+    H = Da.T @ Da + 1e-9 * np.eye(3 * npt)
+    g = Da.T @ (e[a] / scale)
+    A = np.vstack([Jc[:, b].T, E])
+    lba = np.concatenate([e[b], np.zeros(5 * npt)])
+    uba = np.concatenate([e[b], np.full(5 * npt, np.inf)])
+    f, ok, _ = _Qp(3 * npt, A.shape[0], "daqp").solve(H, g, A, lba, uba)
+    if not ok:
+        f = np.linalg.lstsq(Jc[:, b].T, e[b], rcond=None)[0]
+    tau = e[a] - Jc[:, a].T @ f
+    soles: dict[str, np.ndarray] = {}
+    for i, c in enumerate(points):
+        soles[c.support] = soles.get(c.support, np.zeros(3)) + f[3 * i: 3 * i + 3]
+    return tau, soles
+
+
 class _Blend:
     """Piecewise reference between key postures on the time axis: holds and minimum-jerk segments
     through key postures (with passage times)."""
@@ -370,7 +568,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
                   gains: ControllerGains | None = None, solver: str = "daqp", hand_tolerance_m: float = 0.03,
                   fall_drop_m: float = 0.10, settle_s: float = 0.1, impratio: float = 10.0,
                   noslip_iterations: int = 5, hand_orientation: bool = True,
-                  series: bool = True) -> SimulationResult:
+                  series: bool = True, posture: str = "predicted") -> SimulationResult:
     """Run one insert-fitting cycle of a scenario in MuJoCo under the whole-body controller.
 
     Args:
@@ -396,12 +594,29 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         impratio, noslip_iterations: MuJoCo friction settings (as in :func:`~dhm_posture.dynamics.validate.validate`).
         hand_orientation: track the hand orientation too (else its position only).
         series: keep the time series in the result.
+        posture: how the body's key postures (the joint-posture, COM, thorax and head references)
+            are made. ``"predicted"`` (default): the static solver's lowest-effort push posture,
+            which leans the whole body into the force (see the module docstring). ``"emergent"``:
+            the paper's way (sec. 3.3, sec. 4, App. B: no posture optimiser; the posture comes out
+            of the controller's weighted tasks): every key posture is the standing one with the
+            arms moved to the palm pose (multi-start IK, :func:`_ik_key_multistart`), then the
+            whole body moved by a kinematic solve of the controller's own weighted tasks
+            (:func:`_task_ik`: feet held, COM 1e4, thorax and head orientations of the standing
+            posture 1e3 / 1e2, palm 5e3, joint posture toward the standing one 10), the COM's
+            horizontal target being the place that keeps the centre of pressure where it is in the
+            standing posture under the push (:func:`_com_for_cop`); the reference torques and sole
+            forces are those of that posture itself (MuJoCo inverse statics,
+            :func:`_static_reference`). The default is ``"predicted"`` because it is the one that
+            completes the paper's insert_06 cycle: in the emergent mode the palm ends 31 mm from the
+            insertion point (tolerance 30 mm) with the wrist on its extension limit, and the elbow
+            torque is not higher (10.6 N m against 9.9 N m); see ``notes`` of issue 6.
 
     Returns:
         A :class:`SimulationResult` (an incomplete cycle is a normal result).
 
     Raises:
-        SimulationError: an unknown machine, bad times or points, a working hand that is not a palm.
+        SimulationError: an unknown machine or posture mode, bad times or points, a working hand
+            that is not a palm.
     """
     import mujoco
     from scipy.ndimage import gaussian_filter1d
@@ -411,6 +626,8 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     t_wall0 = time.perf_counter()
     if machine not in MACHINES:
         raise SimulationError(f"machine={machine!r} must be one of {', '.join(MACHINES)}")
+    if posture not in POSTURE_MODES:
+        raise SimulationError(f"posture={posture!r} must be one of {', '.join(POSTURE_MODES)}")
     for name, v in (("control_dt", control_dt), ("physics_dt", physics_dt)):
         if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
             raise SimulationError(f"{name} must be a positive number of seconds, got {v!r}")
@@ -459,7 +676,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
            if via_m is None else _vec("via_m", via_m))
     down = np.array([0.0, 0.0, -1.0])
     k_push = key("push", Task(site, Target(insert, z_axis=z_ins, x_axis=x_ins), force=force), site)
-    k_push.lean = True
+    k_push.lean = posture == "predicted"
     if machine == "one_hand":
         k_via = key("via", Task(site, Target(via)), site)
         k_pick = key("pick", Task(site, Target(pick, z_axis=down)), site)
@@ -509,6 +726,16 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     names = list(model.dof_names)
     free = [i for i, nm in enumerate(names) if nm.startswith(_UPPER)]
     sole_sites = [s["site"] for s in supports]
+    hinge = np.asarray(idx.qpos_adr, int)
+    pts = _contact_points(model, idx, supports)
+    d_stand = mujoco.MjData(mjm)
+    d_stand.qpos[:] = k_idle.qpos
+    mujoco.mj_kinematics(mjm, d_stand)
+    mujoco.mj_comPos(mjm, d_stand)
+    com_stand = d_stand.subtree_com[idx.body("pelvis")].copy()
+    mass = float(np.sum(mjm.body_mass))
+    tau_range = (mjm.actuator_forcerange[np.asarray(idx.actuator_id, int), 0].copy(),
+                 mjm.actuator_forcerange[np.asarray(idx.actuator_id, int), 1].copy())
     feet0 = {s: k_idle_sole for s, k_idle_sole in _sole_poses(model, k_idle.result, sole_sites).items()}
     for k in keys[1:]:
         feet = _sole_poses(model, k.result, sole_sites)
@@ -538,6 +765,20 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
             if k.qpos[fadr + 3: fadr + 7] @ k_idle.qpos[fadr + 3: fadr + 7] < 0:
                 k.qpos[fadr + 3: fadr + 7] *= -1.0
             k.whole_body = True
+        elif posture == "emergent":   # the standing posture, the arms moved to the palm pose (see above)
+            tg = {s: k.palm[s] for s in k.targets}
+            q_stand = k_idle.qpos[hinge]
+            q_mid = q_stand.copy()
+            arm = [i for i in free if names[i].startswith(tuple(f"{s[0]}_" for s in k.targets))]
+            q_mid[arm] = [0.5 * (model.dof(names[i]).lower + model.dof(names[i]).upper) for i in arm]
+            k.qpos = _ik_key_multistart(mjm, idx, model, k_idle.qpos, [_q(k.result, model), q_stand, q_mid],
+                                        free, tg)
+            pf = [(k.palm[site][:3, 3], force)] if k is k_push else []
+            k.qpos = _task_ik(mjm, idx, model, k.qpos, k_idle.qpos, tg, feet0, _com_for_cop(com_stand, pf, mass),
+                              weights or ControllerWeights(), margin=ROM_MARGIN_RAD)
+            # torques and sole forces of this posture itself (with the push force for the push posture)
+            k.torques, k.soles = _static_reference(
+                mjm, idx, k.qpos, pts, {idx.site(site): force} if k is k_push else {}, *tau_range)
         else:   # no such posture: the standing posture with the arms moved instead
             k.qpos = _ik_key(mjm, idx, model, k_idle.qpos, _q(k.result, model), free,
                              {s: k.palm[s] for s in k.targets})
@@ -640,7 +881,6 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         return ref, forces
 
     ref0, forces = reference(0, 0.0)
-    pts = _contact_points(model, idx, supports)
     ctrl = WholeBodyController(mjm, idx, pts, ref0, weights=weights, gains=gains, solver=solver)
 
     def apply_force() -> None:
@@ -662,6 +902,8 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
     CF_ = {s: np.zeros((n_steps, 3)) for s in [*sole_names, "other"]}
     HP_ = np.zeros((n_steps, 3))
     HR_ = np.zeros((n_steps, 3))
+    HO_ = np.zeros((n_steps, 3))
+    other_site = idx.site(f"{other}_palm")
     PF_ = np.zeros((n_steps, 3))
     PP_ = np.zeros((n_steps, 7))
     ST_: list[str] = []
@@ -703,6 +945,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         COM_[i] = d.subtree_com[pelvis]
         HP_[i] = d.site_xpos[sites[limb]]
         HR_[i] = lr.position
+        HO_[i] = d.site_xpos[other_site]
         PF_[i] = forces[limb]
         PP_[i] = d.qpos[fadr: fadr + 7]
         ST_.append(lr.state)
@@ -724,7 +967,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
             break
     wall = time.perf_counter() - t_loop
     m_ = k_done
-    T_, Q_, TAU_, COM_, HP_, HR_, PF_, PP_ = (a[:m_] for a in (T_, Q_, TAU_, COM_, HP_, HR_, PF_, PP_))
+    T_, Q_, TAU_, COM_, HP_, HR_, HO_, PF_, PP_ = (a[:m_] for a in (T_, Q_, TAU_, COM_, HP_, HR_, HO_, PF_, PP_))
     CF_ = {s: v[:m_] for s, v in CF_.items()}
     # ---- figures
     fails: list[str] = []
@@ -769,9 +1012,10 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         series_kw = {"t": T_.tolist(), "state": ST_[:m_], "joint_angles": Q_.tolist(), "torques": TAU_.tolist(),
                      "com": COM_.tolist(), "contact_forces": {s: v.tolist() for s, v in CF_.items()},
                      "hand_position": HP_.tolist(), "hand_reference": HR_.tolist(), "hand_error_m": err.tolist(),
+                     "other_hand_position": HO_.tolist(),
                      "push_force": PF_.tolist(), "pelvis_pose": PP_.tolist()}
     return SimulationResult(
-        scenario=built.name, variant=built.variant, machine=machine, completed=not fails, reason="; ".join(fails),
+        scenario=built.name, variant=built.variant, machine=machine, posture=posture, completed=not fails, reason="; ".join(fails),
         states_reached=[r.split(":", 1)[1] for r in reached], duration_s=float(m_ * control_dt),
         control_dt_s=control_dt, physics_dt_s=physics_dt, limb=limb, push_force_n=force.tolist(),
         push_hand_error_m=push_err, max_hand_error_m=float(err.max()) if len(err) else float("nan"),
@@ -781,8 +1025,9 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         capacity_ratio=dict(zip(names, cap.tolist(), strict=True)), relaxed_steps=relaxed,
         controller_step_s=float(np.median(step_times)) if step_times else float("nan"),
         wall_time_s=time.perf_counter() - t_wall0, real_time_factor=float(m_ * control_dt / wall) if wall > 0 else 0.0,
-        ocra=ocra, keyframes={k.name: f"{k.result.status}, " + ("solver posture" if k.whole_body or k is k_idle
-                                                                 else "standing + arm IK") for k in keys},
+        ocra=ocra, keyframes={k.name: f"{k.result.status}, " + (
+            "solver posture" if k.whole_body or k is k_idle else
+            "weighted-task posture (emergent)" if posture == "emergent" else "standing + arm IK") for k in keys},
         dof_names=names, **series_kw)
 
 
