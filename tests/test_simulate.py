@@ -23,6 +23,7 @@ def cycle() -> SimulationResult:
 
 
 def test_cycle_completes(cycle: SimulationResult) -> None:
+    assert cycle.posture == "predicted"   # the default key-posture mode
     assert cycle.completed, cycle.reason
     assert cycle.push_force_n == [60.0, 25.0, -55.0]
     assert cycle.states_reached == ["idle", "reach", "grasp", "position", "push", "release", "idle"]
@@ -69,9 +70,12 @@ def test_peak_elbow_flexion_torque_is_the_pushs_and_below_capacity(cycle: Simula
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    "issue 6 acceptance 10-40 N m (paper: about 22 N m) is at the edge: the effort-optimal push posture "
-    "has a nearly straight elbow (about 10 deg; the insert is 0.375 m in front of the right foot), static "
-    "elbow torque 7.2 N m, simulated peak 9.9 N m on insert_06 (10.3 on insert_07, 17.2 on insert_08)"))
+    "issue 6 acceptance 10-40 N m (paper: about 22 N m) is not met. posture='predicted' (default): the "
+    "effort-optimal push posture has a nearly straight elbow (about 10 deg; the insert is 0.375 m in front of "
+    "the right foot), peak 9.9 N m on insert_06 (9.2 / 10.3 / 17.2 on insert_05 / 07 / 08). "
+    "posture='emergent' (the paper's weighted tasks, thorax upright): elbow 30 deg, wrist on its extension "
+    "limit, peak 10.6 N m but the palm ends 31 mm from insert_06 (tolerance 30 mm): cycle not completed; "
+    "3.8 / 8.0 / 7.5 N m on insert_05 / 07 / 08"))
 def test_peak_elbow_flexion_torque_in_the_acceptance_range(cycle: SimulationResult) -> None:
     assert 10.0 <= cycle.peak_elbow_flexion_torque_nm <= 40.0
 
@@ -130,9 +134,69 @@ def test_result_is_plain_json(cycle: SimulationResult) -> None:
     json.dumps(s, allow_nan=False)
 
 
+def test_other_hand_series_is_the_mirrored_standing_palm(cycle: SimulationResult) -> None:
+    """The left palm (not working in the one-hand cycle) is recorded; the standing posture is left-right
+    symmetric, so at the start it is the right palm's start mirrored in the sagittal plane. Taken at
+    the end of the first Idle. (Later it moves: the solver's push posture swings the left arm back,
+    the palm about 0.39 m behind its start, as a counterweight.) The
+    left hand, held only by the posture task, settles about 23 mm lateral of the reference (its
+    standing palm is 5 mm from the midline, in front of the thigh), hence 30 mm."""
+    L, R = np.array(cycle.other_hand_position), np.array(cycle.hand_reference)
+    assert L.shape == (len(cycle.t), 3)
+    i = cycle.state.index("reach") - 1
+    assert L[i][1] > 0.0 > R[i][1]   # the left palm, not the right one
+    assert L[i] == pytest.approx(R[i] * np.array([1.0, -1.0, 1.0]), abs=0.03)
+    assert np.all(np.isfinite(L))
+
+
+def test_com_for_cop_hand_worked() -> None:
+    """Hand-worked statics: COP kept at the standing COM's projection c = (0.01, 0); the palm at
+    (0.375, -0.15, 1.08) m pushes F = (60, 25, -55) N, so the body receives G = -F there. Moment of G
+    about c: r = (0.365, -0.15, 1.08), M_x = r_y G_z - r_z G_y = -8.25 + 27 = 18.75 N m, M_y = r_z G_x -
+    r_x G_z = -64.8 - 20.075 = -84.875 N m; the weight (75 kg) balances it with com_x - c_x = -M_y / mg =
+    0.11536 m, com_y = M_x / mg = 0.025484 m."""
+    from dhm_posture.dynamics.simulate import _com_for_cop
+
+    xy = _com_for_cop(np.array([0.01, 0.0, 1.0]), [(np.array([0.375, -0.15, 1.08]), np.array([60.0, 25.0, -55.0]))],
+                      75.0)
+    assert xy == pytest.approx([0.01 + 0.11536, 0.025484], abs=2e-5)
+    assert _com_for_cop(np.array([0.01, 0.02, 1.0]), [], 75.0) == pytest.approx([0.01, 0.02])
+
+
+def test_emergent_posture_cycle_on_insert_07() -> None:
+    """posture='emergent': the body posture from the paper's weighted tasks (thorax upright, the COM
+    moved so that the centre of pressure stays where it is when standing). On insert_07 the cycle
+    completes; during the push plateau the simulated COM sits where the statics put it (the moment of
+    the hand's reaction about the standing COP balanced by the weight), and the soles carry the load."""
+    from dhm_posture.scenario import load_scenario
+
+    r = simulate_task(SCENARIO, "insert_07", posture="emergent")
+    assert r.posture == "emergent" and r.completed, r.reason
+    assert r.keyframes["push"].endswith("weighted-task posture (emergent)")
+    F = np.array(r.push_force)
+    plateau = np.linalg.norm(F, axis=1) >= 0.99 * np.linalg.norm(r.push_force_n)
+    assert plateau.sum() >= 20
+    model = load_scenario(SCENARIO).build("insert_07").model
+    W = model.total_mass * G
+    com = np.array(r.com)
+    c = com[0]
+    p = np.array(r.hand_position)[plateau].mean(axis=0)
+    f = np.array(r.push_force_n)
+    # hand-side statics (independent of the implementation): weight moment = -(p - c) x (-F), y component
+    dx = ((p[2] - 0.0) * -f[0] - (p[0] - c[0]) * -f[2]) / -W
+    assert com[plateau, 0].mean() - c[0] == pytest.approx(dx, abs=0.015)
+    soles = sum(np.array(r.contact_forces[s]) for s in ("r_sole", "l_sole"))[plateau].mean(axis=0)
+    assert soles[2] == pytest.approx(W + f[2], rel=0.02)
+    assert 2.0 <= r.wrist_torques["r_wrist_flexion"]["max_nm"] < seed000_reference()["admissible_torques"][
+        "wrist_flexion_nm"]
+    assert r.ocra["risk"] == "Risk"
+
+
 def test_bad_input_raises() -> None:
     with pytest.raises(SimulationError, match="machine"):
         simulate_task(SCENARIO, "insert_06", machine="three_hand")
+    with pytest.raises(SimulationError, match="posture"):
+        simulate_task(SCENARIO, "insert_06", posture="lean")
     with pytest.raises(SimulationError, match="physics_dt"):
         simulate_task(SCENARIO, "insert_06", physics_dt=0.003)
     with pytest.raises(SimulationError, match="scenario"):
