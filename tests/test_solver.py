@@ -248,15 +248,12 @@ def test_single_leg_stance_keeps_the_zmp_in_the_root_sole(predictor: PosturePred
     _check_equilibrium(r, male.total_mass * G)
 
 
-def test_stage1_lm_converges_with_joints_on_their_limits(predictor: PosturePredictor,
-                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+def test_stage1_lm_converges_with_joints_on_their_limits(predictor: PosturePredictor) -> None:
     """A push with the other palm on the table: joints end on their ROM limits during the IK.
 
     The plain projected Levenberg-Marquardt step stalls there (no convergence in 60 iterations);
     with the active set it meets the targets within 50, checked on the residual and the site frames.
     """
-    import dhm_posture.solve.pipeline as pl
-
     task = Task("r_palm", Target([0.539, -0.290, 1.154], z_axis=[1, 0, 0]), force=[50, 0, 0])
     stance, opts = Stance(), SolverOptions()
     sup = predictor._all_supports(stance, [SupportContact("l_palm", table())])
@@ -277,5 +274,4 @@ def test_stage1_lm_converges_with_joints_on_their_limits(predictor: PosturePredi
     idx = prob.ik_index
     assert np.sum((s.x[idx] <= lb[idx] + 1e-9) | (s.x[idx] >= ub[idx] - 1e-9)) >= 1
     assert s.iterations <= 50
-    monkeypatch.setattr(pl, "_LM_PLAIN_ITER", 10**6)   # the plain projected step only
-    assert predictor._lm_ik(prob, x0, p, lb, ub, max_iter=60) is None
+    assert predictor._lm_ik(prob, x0, p, lb, ub, active_set=False) is None   # the plain projected step

@@ -326,7 +326,9 @@ class PosturePredictor:
             x0 = self._initial(prob, stance, sup, q0)
             lb1, ub1 = lbx.copy(), ubx.copy()
             lb1[fixed], ub1[fixed] = x0[fixed], x0[fixed]
-            s1 = self._lm_ik(prob, x0, p, lb1, ub1) if options.lm_ik else None
+            # the SQP backend keeps the plain projected LM: from the active-set LM's stage-1 points
+            # it succeeded less often in bench_solver (b) (10/20 instead of 14/20, and slower)
+            s1 = self._lm_ik(prob, x0, p, lb1, ub1, active_set=options.backend == "ipopt") if options.lm_ik else None
             if s1 is None:
                 s1 = prob.solve_stage("ik", x0, p, lb1, ub1)
             elif s1.x is not x0 and s1.return_status == "LM_Constrained":
@@ -426,12 +428,13 @@ class PosturePredictor:
         return self._result(prob, s3.x, p, task, sup, stance, options, "feasible", "", "", stages, t_start)
 
     def _lm_ik(self, prob: PostureProblem, x0: np.ndarray, p: np.ndarray, lb: np.ndarray,
-               ub: np.ndarray, max_iter: int = 80) -> StageSolution | None:
+               ub: np.ndarray, max_iter: int | None = None, active_set: bool = True) -> StageSolution | None:
         """Projected Levenberg-Marquardt on the stage-1 residuals (CasADi Jacobians).
 
         After ``_LM_PLAIN_ITER`` iterations without convergence the variables that sit on a bound
         with the descent direction pointing outwards are held there (an active set), which
-        restores fast convergence where the projected step stalls. A cheap first try at stage 1; ``None`` (IPOPT then solves the stage) unless it meets the
+        restores fast convergence where the projected step stalls (``active_set=False``: the
+        plain projected step only, at most 60 iterations by default). A cheap first try at stage 1; ``None`` (IPOPT then solves the stage) unless it meets the
         targets to 1e-9 and keeps every bound and region constraint.
         """
         t = time.perf_counter()
@@ -444,12 +447,15 @@ class PosturePredictor:
         cost = float(r @ r)
         it = 0
         lo, hi = lb[idx], ub[idx]
+        plain_iter = _LM_PLAIN_ITER if active_set else math.inf
+        if max_iter is None:
+            max_iter = 80 if active_set else 60
         for it in range(1, max_iter + 1):
             if cost <= 1e-18:
                 break
             grad = J.T @ r
             xi = x[idx]
-            if it <= _LM_PLAIN_ITER:
+            if it <= plain_iter:
                 free = np.ones(idx.size, bool)
             else:
                 # not converged yet: the projected step stalls on variables at a bound that the
