@@ -12,7 +12,8 @@ References (what the controller tracks each control step):
 * the hand: the machine's minimum-jerk pose, velocity and acceleration (Todorov's via-point
   velocities, :mod:`~dhm_posture.dynamics.trajectory`), and during the push its force ramp as the
   feedforward wrench;
-* the joint posture (sec. 3.3 item 3; the paper holds one reference posture, we move it, since
+* the joint posture, with ``posture="predicted"`` (the emergent mode below changes how the key
+  postures are made) (sec. 3.3 item 3; the paper holds one reference posture, we move it, since
   an arms-down posture fights every reach): key postures joined by minimum-jerk segments with the
   hand's passage times. Standing is the static solver's posture without a task; the push posture
   is the solver's whole-body posture for the insertion pose and force (it leans into the push),
@@ -42,18 +43,20 @@ References (what the controller tracks each control step):
   with a force the controller does not model (it then fights it until a joint saturates). The
   body starts :data:`~dhm_posture.dynamics.validate.INITIAL_SINK_M` low, as in validation.
 
-The paper's way, ``posture="emergent"``: De Magistris et al. use no static posture optimiser;
-the whole-body posture emerges from the controller's weighted tasks (sec. 3.3, sec. 4: com 1e4,
-thorax orientation 1e3 toward the initial one, head 1e2, hand 5e3, one reference joint posture
-10). In that mode the key postures are made the same way, kinematically: the standing posture
-with the arms moved to the palm pose (multi-start damped least squares: the solver's angles, the
-standing ones, mid-range arm angles), then a Gauss-Newton solve of those weighted tasks over every
-DOF with the feet held; the COM target keeps the centre of pressure where it is when standing
-(under the push the body's COM moves forward by the moment of the hand's reaction / weight); the
-reference torques and sole forces are the inverse statics of that posture (the least
-capacity-relative torques over the sole-force distributions inside the friction pyramids).
-The thorax and head references stay those of standing. (The paper's head follows the hand; it is
-kept upright here.)
+The paper's way, ``posture="emergent"`` (the default): De Magistris et al. use no static
+posture optimiser; the whole-body posture emerges from the controller's weighted tasks (sec. 3.3,
+sec. 4: com 1e4, thorax orientation 1e3 toward the initial one, head 1e2, hand 5e3, one reference
+joint posture 10). In that mode the key postures are made from the same tasks, kinematically:
+the standing posture with the arms moved to the palm pose (multi-start damped least squares from
+the solver's angles, the standing ones, mid-range arm angles: the first that reaches the pose),
+then a Gauss-Newton solve of the weighted tasks over every DOF with the feet held, the posture
+task (toward standing) in the null space of the others. The COM target keeps the centre of
+pressure where it is when standing (under the push the COM moves forward by the moment of the
+hand's reaction over the weight, about 0.1 m). The reference torques and sole forces are the
+inverse statics of that posture (the least capacity-relative torques over the sole-force
+distributions inside the friction pyramids). Blend, per-step arm IK, smoothing and the COM /
+thorax / head references from forward kinematics are as above; the task IK holds the thorax and
+head at their standing orientations. (The paper's head follows the hand; here it stays upright.)
 
 Judgement (:class:`SimulationResult`): the cycle is *completed* when every state of the machine
 was entered, the palm stayed within ``hand_tolerance_m`` of the insertion point while the push
@@ -400,8 +403,10 @@ def _task_ik(mjm: Any, idx: Any, model: Any, qpos_init: np.ndarray, qpos_posture
     ``feet`` (site -> 4x4, weight :data:`_FEET_WEIGHT`), the COM's horizontal position at ``com_xy``
     (``weights.com``), the thorax and head orientations of ``qpos_posture`` (``weights.thorax``,
     ``weights.head``), each palm site at its 4x4 pose (``weights.hand``; orientation residual x 0.1
-    m/rad) and the joint angles toward ``qpos_posture`` (``weights.posture``, [rad]); hinge angles kept
-    ``margin`` inside the ranges.
+    m/rad). The joint posture task (``weights.posture`` = 10 in the paper, the lowest by far) draws
+    the joint angles toward ``qpos_posture`` in the null space of those tasks (as a residual beside
+    them it would trade centimetres of palm error for radians of posture: their units differ);
+    hinge angles kept ``margin`` inside the ranges.
     """
     import mujoco
 
@@ -440,15 +445,17 @@ def _task_ik(mjm: Any, idx: Any, model: Any, qpos_init: np.ndarray, qpos_posture
             rows.append((np.vstack([jp, 0.1 * jr]), np.concatenate(
                 [T[:3, 3] - d.site_xpos[sid], 0.1 * rotation_error(T[:3, :3], d.site_xmat[sid].reshape(3, 3))]),
                 weights.hand))
-        P = np.zeros((len(a), nv))
-        P[np.arange(len(a)), a] = 1.0
-        rows.append((P, qpos_posture[qadr] - qpos[qadr], weights.posture))
-        H = 1e-3 * np.eye(nv)
+        A = np.zeros((nv, nv))
         g = np.zeros(nv)
         for J, e, w in rows:
-            H += w * J.T @ J
+            A += w * J.T @ J
             g += w * J.T @ e
+        H = A + 1e-3 * np.eye(nv)
         dq = np.linalg.solve(H, g)
+        # the posture task (weight 10, far below the others) in the null space of the other tasks
+        pull = np.zeros(nv)
+        pull[a] = 0.1 * (qpos_posture[qadr] - qpos[qadr])
+        dq += pull - np.linalg.solve(H, A @ pull)
         mujoco.mj_integratePos(mjm, qpos, dq, 1.0)
         qpos[qadr] = np.clip(qpos[qadr], lo, hi)
         if np.linalg.norm(dq) < 1e-7:
@@ -568,7 +575,7 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
                   gains: ControllerGains | None = None, solver: str = "daqp", hand_tolerance_m: float = 0.03,
                   fall_drop_m: float = 0.10, settle_s: float = 0.1, impratio: float = 10.0,
                   noslip_iterations: int = 5, hand_orientation: bool = True,
-                  series: bool = True, posture: str = "predicted") -> SimulationResult:
+                  series: bool = True, posture: str = "emergent") -> SimulationResult:
     """Run one insert-fitting cycle of a scenario in MuJoCo under the whole-body controller.
 
     Args:
@@ -595,21 +602,22 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         hand_orientation: track the hand orientation too (else its position only).
         series: keep the time series in the result.
         posture: how the body's key postures (the joint-posture, COM, thorax and head references)
-            are made. ``"predicted"`` (default): the static solver's lowest-effort push posture,
-            which leans the whole body into the force (see the module docstring). ``"emergent"``:
-            the paper's way (sec. 3.3, sec. 4, App. B: no posture optimiser; the posture comes out
-            of the controller's weighted tasks): every key posture is the standing one with the
-            arms moved to the palm pose (multi-start IK, :func:`_ik_key_multistart`), then the
-            whole body moved by a kinematic solve of the controller's own weighted tasks
-            (:func:`_task_ik`: feet held, COM 1e4, thorax and head orientations of the standing
-            posture 1e3 / 1e2, palm 5e3, joint posture toward the standing one 10), the COM's
-            horizontal target being the place that keeps the centre of pressure where it is in the
-            standing posture under the push (:func:`_com_for_cop`); the reference torques and sole
-            forces are those of that posture itself (MuJoCo inverse statics,
-            :func:`_static_reference`). The default is ``"predicted"`` because it is the one that
-            completes the paper's insert_06 cycle: in the emergent mode the palm ends 31 mm from the
-            insertion point (tolerance 30 mm) with the wrist on its extension limit, and the elbow
-            torque is not higher (10.6 N m against 9.9 N m); see ``notes`` of issue 6.
+            are made. ``"emergent"`` (default): the paper's way (sec. 3.3, sec. 4, App. B: there is
+            no posture optimiser; the posture comes out of the controller's weighted tasks): every
+            key posture is the standing one with the arms moved to the palm pose (multi-start IK,
+            :func:`_ik_key_multistart`), then the whole body moved by a kinematic solve of the
+            controller's own tasks (:func:`_task_ik`: feet held, COM 1e4, thorax and head
+            orientations of the standing posture 1e3 / 1e2, palm 5e3, and the joint posture task
+            toward the standing posture in their null space), the COM's horizontal target being
+            the place that keeps the centre of pressure where it is when standing under the push
+            (:func:`_com_for_cop`); the reference torques and sole forces are those of that posture
+            itself (MuJoCo inverse statics, :func:`_static_reference`). ``"predicted"``: the static
+            solver's lowest-effort push posture, which leans the whole body (trunk included) into
+            the force (see the module docstring). The default is ``"emergent"`` because the
+            insert-fitting acceptance replicates the paper's experiment, whose posture came out of
+            those tasks with the thorax kept at its initial orientation; ``"predicted"`` is this
+            library's own question (what the effort-optimal posture would be) and also completes
+            the cycle.
 
     Returns:
         A :class:`SimulationResult` (an incomplete cycle is a normal result).
