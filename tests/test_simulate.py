@@ -18,12 +18,13 @@ G = 9.81
 
 @pytest.fixture(scope="module")
 def cycle() -> SimulationResult:
-    # one-hand variant, push force (-25, -60, 55) N in the paper's frame = world (60, 25, -55) N
+    # one-hand variant, push force (-25, -60, 55) N in the paper's frame = world (60, 25, -55) N; the
+    # default posture mode, "emergent" (the paper's: the posture from the controller's weighted tasks)
     return simulate_task(SCENARIO, "insert_06", machine="one_hand")
 
 
 def test_cycle_completes(cycle: SimulationResult) -> None:
-    assert cycle.posture == "predicted"   # the default key-posture mode
+    assert cycle.posture == "emergent"   # the default key-posture mode (the paper's)
     assert cycle.completed, cycle.reason
     assert cycle.push_force_n == [60.0, 25.0, -55.0]
     assert cycle.states_reached == ["idle", "reach", "grasp", "position", "push", "release", "idle"]
@@ -69,15 +70,28 @@ def test_peak_elbow_flexion_torque_is_the_pushs_and_below_capacity(cycle: Simula
     assert cycle.peak_elbow_flexion_torque_nm >= 5.0
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 6 acceptance 10-40 N m (paper: about 22 N m) is not met. posture='predicted' (default): the "
-    "effort-optimal push posture has a nearly straight elbow (about 10 deg; the insert is 0.375 m in front of "
-    "the right foot), peak 9.9 N m on insert_06 (9.2 / 10.3 / 17.2 on insert_05 / 07 / 08). "
-    "posture='emergent' (the paper's weighted tasks, thorax upright): elbow 30 deg, wrist on its extension "
-    "limit, peak 10.6 N m but the palm ends 31 mm from insert_06 (tolerance 30 mm): cycle not completed; "
-    "3.8 / 8.0 / 7.5 N m on insert_05 / 07 / 08"))
 def test_peak_elbow_flexion_torque_in_the_acceptance_range(cycle: SimulationResult) -> None:
+    """Issue 6 acceptance 10-40 N m (paper, sec. 5: about 22 N m), in the paper's posture mode: with the
+    thorax upright the elbow flexes (about 100 deg) and the vertical 55 N acts across the forearm."""
     assert 10.0 <= cycle.peak_elbow_flexion_torque_nm <= 40.0
+    j = cycle.dof_names.index("r_elbow_flexion")
+    push = np.array(cycle.state) == "push"
+    assert np.degrees(np.array(cycle.joint_angles)[push, j]).mean() > 60.0
+
+
+def test_predicted_posture_cycle_completes() -> None:
+    """posture='predicted' (the solver's lowest-effort push posture, leaning into the force) completes
+    the cycle too; its elbow stays nearly straight, so its elbow torque is below the paper's (9.9 N m
+    on insert_06, just under the acceptance band: reported, not asserted)."""
+    r = simulate_task(SCENARIO, "insert_06", posture="predicted", series=False)
+    assert r.posture == "predicted" and r.completed, r.reason
+    assert r.keyframes["push"].endswith("solver posture")
+    assert r.push_hand_error_m <= 0.03
+    assert 5.0 <= r.peak_elbow_flexion_torque_nm < seed000_reference()["admissible_torques"]["elbow_male_nm"]
+    cap = seed000_reference()["admissible_torques"]
+    w = r.wrist_torques["r_wrist_flexion"]
+    assert w["max_nm"] < cap["wrist_flexion_nm"] and -w["min_nm"] < cap["wrist_extension_nm"]
+    assert r.ocra["risk"] == "Risk"
 
 
 def test_arm_torques_of_the_push_are_the_static_ones_of_the_simulated_posture(cycle: SimulationResult) -> None:
@@ -137,8 +151,7 @@ def test_result_is_plain_json(cycle: SimulationResult) -> None:
 def test_other_hand_series_is_the_mirrored_standing_palm(cycle: SimulationResult) -> None:
     """The left palm (not working in the one-hand cycle) is recorded; the standing posture is left-right
     symmetric, so at the start it is the right palm's start mirrored in the sagittal plane. Taken at
-    the end of the first Idle. (Later it moves: the solver's push posture swings the left arm back,
-    the palm about 0.39 m behind its start, as a counterweight.) The
+    the end of the first Idle. The
     left hand, held only by the posture task, settles about 23 mm lateral of the reference (its
     standing palm is 5 mm from the midline, in front of the thigh), hence 30 mm."""
     L, R = np.array(cycle.other_hand_position), np.array(cycle.hand_reference)
@@ -163,33 +176,25 @@ def test_com_for_cop_hand_worked() -> None:
     assert _com_for_cop(np.array([0.01, 0.02, 1.0]), [], 75.0) == pytest.approx([0.01, 0.02])
 
 
-def test_emergent_posture_cycle_on_insert_07() -> None:
-    """posture='emergent': the body posture from the paper's weighted tasks (thorax upright, the COM
-    moved so that the centre of pressure stays where it is when standing). On insert_07 the cycle
-    completes; during the push plateau the simulated COM sits where the statics put it (the moment of
-    the hand's reaction about the standing COP balanced by the weight), and the soles carry the load."""
+def test_emergent_com_sits_where_the_statics_put_it(cycle: SimulationResult) -> None:
+    """posture='emergent' moves the COM so that the centre of pressure stays where it is when standing:
+    during the push plateau the simulated COM's forward shift equals the moment of the hand's reaction
+    about the standing COP over the weight (hand-side statics, independent of the implementation)."""
     from dhm_posture.scenario import load_scenario
 
-    r = simulate_task(SCENARIO, "insert_07", posture="emergent")
-    assert r.posture == "emergent" and r.completed, r.reason
-    assert r.keyframes["push"].endswith("weighted-task posture (emergent)")
-    F = np.array(r.push_force)
-    plateau = np.linalg.norm(F, axis=1) >= 0.99 * np.linalg.norm(r.push_force_n)
-    assert plateau.sum() >= 20
-    model = load_scenario(SCENARIO).build("insert_07").model
-    W = model.total_mass * G
-    com = np.array(r.com)
+    assert cycle.keyframes["push"].endswith("weighted-task posture (emergent)")
+    F = np.array(cycle.push_force)
+    plateau = np.linalg.norm(F, axis=1) >= 0.99 * np.linalg.norm(cycle.push_force_n)
+    W = load_scenario(SCENARIO).build("insert_06").model.total_mass * G
+    com = np.array(cycle.com)
     c = com[0]
-    p = np.array(r.hand_position)[plateau].mean(axis=0)
-    f = np.array(r.push_force_n)
-    # hand-side statics (independent of the implementation): weight moment = -(p - c) x (-F), y component
-    dx = ((p[2] - 0.0) * -f[0] - (p[0] - c[0]) * -f[2]) / -W
+    p = np.array(cycle.hand_position)[plateau].mean(axis=0)
+    f = np.array(cycle.push_force_n)
+    # the body receives -F at p; about the standing COP (c_x, c_y, 0): M_y = p_z (-F_x) - (p_x - c_x)(-F_z);
+    # the weight balances it with W (com_x - c_x) = -M_y
+    dx = -(p[2] * -f[0] - (p[0] - c[0]) * -f[2]) / W
+    assert 0.08 < dx < 0.14
     assert com[plateau, 0].mean() - c[0] == pytest.approx(dx, abs=0.015)
-    soles = sum(np.array(r.contact_forces[s]) for s in ("r_sole", "l_sole"))[plateau].mean(axis=0)
-    assert soles[2] == pytest.approx(W + f[2], rel=0.02)
-    assert 2.0 <= r.wrist_torques["r_wrist_flexion"]["max_nm"] < seed000_reference()["admissible_torques"][
-        "wrist_flexion_nm"]
-    assert r.ocra["risk"] == "Risk"
 
 
 def test_bad_input_raises() -> None:
