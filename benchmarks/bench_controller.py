@@ -9,8 +9,8 @@ same model (5 physics steps of 2 ms per 10 ms control step). Also timed: the Cas
 plugins on one feedforward and one feedback QP of the hold (the fallback when the active-set
 step does not settle a QP), and a palm-supported hold whose palm force stays at the friction
 limit (the fallback runs more often there). And the 4 s insert-fitting cycle of scenario (e)
-(:func:`~dhm_posture.dynamics.simulate.simulate_task`, one-hand machine, 3.89 s cycle + 0.11 s):
-median over 3 runs of its wall time (static key postures, reference build and the simulation
+(:func:`~dhm_posture.dynamics.simulate.simulate_task`, one-hand machine, 3.89 s cycle + 0.11 s,
+default posture mode "emergent"; one run of the "predicted" mode besides): median over 3 runs of its wall time (static key postures, reference build and the simulation
 loop), of the loop alone (its real-time factor) and of its control steps.
 
 Goals (issue 6): one control step <= 2 ms median, i.e. >= 5x faster than real time at 100 Hz.
@@ -43,10 +43,10 @@ TABLE = PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (
 INSERT = Path(__file__).parent.parent / "environments" / "e_insert_fitting.yaml"
 
 
-def _cycle() -> tuple[float, float, float, float, bool]:
+def _cycle(posture: str = "emergent") -> tuple[float, float, float, float, bool]:
     """``(wall of simulate_task [s], loop wall [s], control step median [s], simulated [s], completed)``."""
     t = time.perf_counter()
-    r = simulate_task(INSERT, "insert_06", machine="one_hand", series=False)
+    r = simulate_task(INSERT, "insert_06", machine="one_hand", series=False, posture=posture)
     wall = time.perf_counter() - t
     return wall, r.duration_s / r.real_time_factor, r.controller_step_s, r.duration_s, r.completed
 
@@ -171,7 +171,10 @@ def main() -> None:
     cstep = float(np.median([c[2] for c in cycles]))
     csim = cycles[0][3]
     print(f"4 s insert-fitting cycle (simulate_task)      {cwall:7.3f} s   loop {cloop:.3f} s = {csim / cloop:.2f}x "
-          f"real time; control step {cstep * 1e3:.3f} ms; completed {all(c[4] for c in cycles)}")
+          f"real time; control step {cstep * 1e3:.3f} ms; completed {all(c[4] for c in cycles)} (posture emergent)")
+    pred = _cycle("predicted")
+    print(f"  same, posture='predicted' (one run)          {pred[0]:7.3f} s   loop {pred[1]:.3f} s; control step "
+          f"{pred[2] * 1e3:.3f} ms; completed {pred[4]}")
     qps = _qp_plugins(model, push)
     for name, (tff, tfb) in qps.items():
         print(f"QP {name:16s} ff {tff * 1e3:7.3f} ms   fb {tfb * 1e3:7.3f} ms")
@@ -183,6 +186,7 @@ def main() -> None:
     figure("controller", "insert_cycle_loop_s", cloop, "s", "", "")
     figure("controller", "insert_cycle_real_time_factor", csim / cloop, "x", ">= 1 (paper: 1/1.5)", "")
     figure("controller", "insert_cycle_control_step_ms", cstep * 1e3, "ms", "<= 2", "")
+    figure("controller", "insert_cycle_predicted_control_step_ms", pred[2] * 1e3, "ms", "<= 2", "")
     figure("controller", "mj_step_us", mj * 1e6, "us", "", "self")
     figure("controller", "ratio_step_over_5_mj_step", step / (5 * mj), "x", "", "mj_step")
     for name, (tff, tfb) in qps.items():
