@@ -224,10 +224,11 @@ def test_simulate_command_writes_the_result(cycle: SimulationResult, tmp_path, m
     out = tmp_path / "r.json"
     assert main(["simulate", str(SCENARIO), "--variant", "insert_06", "-o", str(out)]) == 0
     assert seen["variant"] == "insert_06" and seen["machine"] == "one_hand" and seen["series"] is True
+    assert seen["posture"] == "emergent"
     d = json.loads(out.read_text())
     assert d["completed"] is True and d["ocra"]["risk"] == "Risk" and len(d["t"]) == len(cycle.t)
     text = capsys.readouterr().out
-    assert "cycle completed" in text and "OCRA" in text and "Risk" in text
+    assert "cycle completed" in text and "OCRA" in text and "Risk" in text and "posture emergent" in text
     assert main(["simulate", str(tmp_path / "missing.yaml")]) == 2
 
 

@@ -2,7 +2,9 @@
 
 The scenario's task gives the working palm, the insertion pose and the push force; the cycle is
 the task state machine of De Magistris et al. sec. 3.7 (``--machine one_hand``, ``two_hand`` or
-``hand_tool``) run from standing by the whole-body QP controller
+``hand_tool``) run from standing by the whole-body QP controller, the body's key postures from
+the controller's weighted tasks (``--posture emergent``, the paper's way) or from the static
+solver (``--posture predicted``)
 (:func:`~dhm_posture.dynamics.simulate.simulate_task`). The result (summary and time series:
 joint angles, torques, contact forces, COM, hand position and tracking error, state names) is
 written as JSON to ``-o OUT`` (default ``simulation_<scenario>[_<variant>]_<machine>.json`` in the
@@ -32,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="task state machine (default one_hand)")
     p.add_argument("-o", "--output", type=Path, default=None,
                    help="result JSON file (default simulation_<scenario>[_<variant>]_<machine>.json)")
+    p.add_argument("--posture", default="emergent", choices=("emergent", "predicted"),
+                   help="key postures: 'emergent' (default; the paper's: from the controller's weighted tasks, "
+                        "thorax upright) or 'predicted' (the static solver's lowest-effort push posture)")
     p.add_argument("--no-series", action="store_true", help="write the summary only (no time series)")
 
 
@@ -43,7 +48,8 @@ def _fmt(v: Any, scale: float = 1.0, digits: int = 1) -> str:
 
 def format_summary(s: dict[str, Any]) -> str:
     """A few lines: verdict, tracking, torques, OCRA, timing (from :meth:`SimulationResult.summary`)."""
-    head = f"{s['scenario']}" + (f"/{s['variant']}" if s.get("variant") else "") + f"  [{s['machine']}]"
+    head = (f"{s['scenario']}" + (f"/{s['variant']}" if s.get("variant") else "")
+            + f"  [{s['machine']}, posture {s.get('posture', '-')}]")
     verdict = "cycle completed" if s["completed"] else f"cycle NOT completed: {s['reason']}"
     limb = s["limb"]
     wf = s["wrist_torques"].get(f"{limb}_wrist_flexion", {})
@@ -70,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.scenario.is_file():
         raise DhmPostureError(f"{args.scenario}: no such scenario file; give a scenario YAML (see environments/)")
-    r = simulate_task(args.scenario, args.variant, args.machine, series=not args.no_series)
+    r = simulate_task(args.scenario, args.variant, args.machine, series=not args.no_series, posture=args.posture)
     out = args.output
     if out is None:
         stem = r.scenario + (f"_{r.variant}" if r.variant else "")
