@@ -12,6 +12,7 @@ from collections.abc import Iterable
 __all__ = [
     "AnthropometryError",
     "DhmPostureError",
+    "FileProblemsError",
     "ModelDefinitionError",
     "PostureError",
     "UnknownJoint",
@@ -78,3 +79,27 @@ class UnknownSite(UnknownName):
 
 class PostureError(DhmPostureError, ValueError):
     """Joint angles are malformed (wrong length, NaN) or outside the range of motion."""
+
+
+class FileProblemsError(DhmPostureError, ValueError):
+    """An input file (or mapping) has one or more problems, each at a field path.
+
+    The message names the file, each field path (``environment[0].units``) and its problem.
+    :class:`~dhm_posture.scenario.ScenarioError` and :class:`~dhm_posture.sweep.SweepError`
+    derive from it.
+
+    Attributes:
+        source: the file (or label) concerned.
+        problems: ``(field path, message)`` pairs.
+    """
+
+    def __init__(self, source: object, problems: list[tuple[str, str]]) -> None:
+        self.source = str(source)
+        self.problems = list(problems)
+        if len(problems) == 1:
+            loc, msg = problems[0]
+            text = f"{source}: {loc}: {msg}" if loc else f"{source}: {msg}"
+        else:
+            lines = [f"  {loc}: {msg}" if loc else f"  {msg}" for loc, msg in problems]
+            text = f"{source}: {len(problems)} problems:\n" + "\n".join(lines)
+        super().__init__(text)

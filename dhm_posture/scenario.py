@@ -43,7 +43,7 @@ from scipy.spatial.transform import Rotation
 
 from dhm_posture.environment.meshes import Environment, EnvironmentObject, MeshError, load_environment
 from dhm_posture.environment.selection import SelectionError, SelectionOptions
-from dhm_posture.errors import DhmPostureError, ModelDefinitionError
+from dhm_posture.errors import FileProblemsError, ModelDefinitionError
 from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.task import SolverOptions, Stance, Target, Task, TaskDefinitionError, Weights
 
@@ -74,26 +74,12 @@ __all__ = [
 _ORTHO_TOL = 1e-3
 
 
-class ScenarioError(DhmPostureError, ValueError):
+class ScenarioError(FileProblemsError):
     """A scenario file is missing, not YAML, or does not validate.
 
-    The message names the file, the field path (``environment[0].units``) and the problem.
-
-    Attributes:
-        source: the file (or label) concerned.
-        problems: ``(field path, message)`` pairs.
+    The message names the file, the field path and the problem (see
+    :class:`~dhm_posture.errors.FileProblemsError`).
     """
-
-    def __init__(self, source: str | Path, problems: list[tuple[str, str]]) -> None:
-        self.source = str(source)
-        self.problems = list(problems)
-        if len(problems) == 1:
-            loc, msg = problems[0]
-            text = f"{source}: {loc}: {msg}" if loc else f"{source}: {msg}"
-        else:
-            lines = [f"  {loc}: {msg}" if loc else f"  {msg}" for loc, msg in problems]
-            text = f"{source}: {len(problems)} problems:\n" + "\n".join(lines)
-        super().__init__(text)
 
 
 # --------------------------------------------------------------------------- schema

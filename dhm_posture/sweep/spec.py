@@ -81,7 +81,7 @@ from pydantic import (
     model_validator,
 )
 
-from dhm_posture.errors import DhmPostureError
+from dhm_posture.errors import FileProblemsError
 from dhm_posture.scenario import (
     OptionsSpec,
     Scenario,
@@ -108,26 +108,12 @@ _MANIKIN_SHORT = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*([FfMm])\s*$")
 _AXES = ("x", "y", "z")
 
 
-class SweepError(DhmPostureError, ValueError):
+class SweepError(FileProblemsError):
     """A sweep spec is missing, not YAML, or does not validate; or a run directory is unusable.
 
-    The message names the file, the field path (``factors[1].low``) and the problem.
-
-    Attributes:
-        source: the file (or label) concerned.
-        problems: ``(field path, message)`` pairs.
+    The message names the file, the field path and the problem (see
+    :class:`~dhm_posture.errors.FileProblemsError`).
     """
-
-    def __init__(self, source: str | Path, problems: list[tuple[str, str]]) -> None:
-        self.source = str(source)
-        self.problems = list(problems)
-        if len(problems) == 1:
-            loc, msg = problems[0]
-            text = f"{source}: {loc}: {msg}" if loc else f"{source}: {msg}"
-        else:
-            text = f"{source}: {len(problems)} problems:\n" + "\n".join(
-                f"  {loc}: {msg}" if loc else f"  {msg}" for loc, msg in problems)
-        super().__init__(text)
 
 
 # --------------------------------------------------------------------------- parameters
