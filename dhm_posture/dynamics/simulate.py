@@ -97,6 +97,7 @@ from dhm_posture.dynamics.fsm import (
     one_hand_insert_fitting,
     two_hand_insert_fitting,
 )
+from dhm_posture.dynamics.stepping import advance
 from dhm_posture.dynamics.trajectory import MinJerkTrajectory
 from dhm_posture.dynamics.validate import (
     DEFAULT_FLOOR_MU,
@@ -932,21 +933,11 @@ def simulate_task(scenario: Any, variant: str | None = None, machine: str = "one
         if not reached or reached[-1] != f"{lr.index}:{lr.state}":
             reached.append(f"{lr.index}:{lr.state}")
         ctrl.set_reference(ref)
-        mujoco.mj_step1(mjm, d)
-        apply_force()
-        st = ctrl.step(d)
+        st, finite = advance(mjm, d, ctrl, act, nsub, apply_force)
         step_times.append(st.wall_time_s)
         relaxed += int(st.relaxed)
-        d.ctrl[act] = st.tau
-        mujoco.mj_step2(mjm, d)
-        for _ in range(nsub - 1):
-            apply_force()
-            mujoco.mj_step(mjm, d)
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            finite = False
+        if not finite:
             break
-        mujoco.mj_kinematics(mjm, d)
-        mujoco.mj_comPos(mjm, d)
         T_[i] = d.time
         Q_[i] = d.qpos[idx.qpos_adr]
         TAU_[i] = st.tau

@@ -55,6 +55,7 @@ from dhm_posture.dynamics.controller import (
     rotation_error,
 )
 from dhm_posture.dynamics.mjcf import build_mujoco
+from dhm_posture.dynamics.stepping import advance
 from dhm_posture.errors import DhmPostureError
 from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.result import PostureResult
@@ -490,22 +491,12 @@ def validate(result: PostureResult, model: HumanModel, environment: Environment 
     z_min = z0
     act = idx.actuator_id
     for k in range(nsteps):
-        mujoco.mj_step1(mjm, d)
-        apply_task()
-        st = ctrl.step(d)
+        st, finite = advance(mjm, d, ctrl, act, nsub, apply_task)
         times.append(st.wall_time_s)
         relaxed += int(st.relaxed)
-        d.ctrl[act] = st.tau
-        mujoco.mj_step2(mjm, d)
-        for _ in range(nsub - 1):
-            apply_task()
-            mujoco.mj_step(mjm, d)
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            finite = False
+        if not finite:
             nsteps = k
             break
-        mujoco.mj_kinematics(mjm, d)
-        mujoco.mj_comPos(mjm, d)
         T_[k] = d.time
         Q_[k] = d.qpos[idx.qpos_adr]
         TAU_[k] = st.tau
