@@ -6,9 +6,9 @@ command line stay quick (CasADi, SciPy and trimesh load only when a solver or me
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from dhm_posture._lazy import lazy_names
 from dhm_posture.errors import (
     AnthropometryError,
     DhmPostureError,
@@ -68,14 +68,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'dhm_posture' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names('dhm_posture', _LAZY, globals(), __all__)

@@ -14,9 +14,9 @@ of the command) is importable without the solver stack.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from dhm_posture._lazy import lazy_names
 from dhm_posture.viewer._server import ViewerError
 
 if TYPE_CHECKING:
@@ -40,14 +40,4 @@ __all__ = ["ARROW_M_PER_N", "LAYERS", "PostureViewer", "SolveFunction", "Validat
            "alternative_label", "apply_what_if", "load_results", "load_validation"]
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'dhm_posture.viewer' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names('dhm_posture.viewer', _LAZY, globals(), __all__)
