@@ -38,6 +38,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_features.py
 	$(PY) benchmarks/bench_scenario.py
 	$(PY) benchmarks/bench_controller.py
+	$(PY) benchmarks/bench_viewer.py
+	$(PY) benchmarks/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) demo_output .pytest_cache
