@@ -13,6 +13,7 @@ import re
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -77,7 +78,15 @@ def wait_rendered(canvas, *, min_std: float = 8.0, timeout: float = 20.0) -> byt
 def test_viewer_in_headless_chromium(solved, browser, tmp_path):
     built, folder = solved
     alts = load_results(folder)
-    viewer = PostureViewer(alts, scenario=built, output_dir=tmp_path / "export").start(free_port())
+    gate = threading.Event()
+
+    def gated_solve(b, progress):
+        # the real what-if solve, held until the test has looked at the page while it is "solving"
+        gate.wait(60)
+        return find_postures(b.model, b.task, b.environment, stance=b.stance, options=b.options,
+                             selection=b.selection)
+
+    viewer = PostureViewer(alts, scenario=built, output_dir=tmp_path / "export", solve=gated_solve).start(free_port())
     try:
         page = browser.new_page(viewport={"width": 1200, "height": 800})
         page.goto(f"http://127.0.0.1:{viewer.port}/")
@@ -133,8 +142,9 @@ def test_viewer_in_headless_chromium(solved, browser, tmp_path):
         sync_api.expect(page.get_by_text("solving…", exact=False)).to_be_visible(timeout=5_000)
         assert viewer.solving   # typing "30" may queue "3" first: only the latest request is kept
         dropdown.click()
-        assert page.get_by_role("option").count() == len(alts)
+        sync_api.expect(page.get_by_role("option")).to_have_count(len(alts), timeout=5_000)
         page.keyboard.press("Escape")
+        gate.set()
         assert viewer.wait_idle(40)
         sync_api.expect(page.get_by_text("solved in", exact=False)).to_be_visible(timeout=5_000)
         assert 1 <= viewer.solve_count <= 2 and viewer.what_if.force_N == pytest.approx(30.0)
@@ -145,6 +155,7 @@ def test_viewer_in_headless_chromium(solved, browser, tmp_path):
         print(f"what-if re-solve from the browser: {viewer.last_solve_time_s:.2f} s")
         page.close()
     finally:
+        gate.set()
         viewer.stop()
 
 
