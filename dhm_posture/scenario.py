@@ -26,10 +26,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args, get_origin
+from typing import Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -46,6 +45,7 @@ from dhm_posture.environment.selection import SelectionError, SelectionOptions
 from dhm_posture.errors import FileProblemsError, ModelDefinitionError
 from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.task import SolverOptions, Stance, Target, Task, TaskDefinitionError, Weights
+from dhm_posture.specfiles import read_yaml, validation_problems
 
 __all__ = [
     "BuiltScenario",
@@ -550,71 +550,7 @@ class BuiltScenario:
 
 
 # --------------------------------------------------------------------------- loading
-def _loc(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
-def _unwrap(annotation: Any) -> list[Any]:
-    """The classes an annotation may hold (through Optional, list, dict, Annotated)."""
-    origin = get_origin(annotation)
-    if origin is None:
-        return [annotation]
-    if origin is Annotated:
-        return _unwrap(get_args(annotation)[0])
-    out: list[Any] = []
-    args = get_args(annotation)
-    if origin is dict:
-        args = args[1:]
-    for a in args:
-        out.extend(_unwrap(a))
-    return out
-
-
-def _model_at(loc: tuple[int | str, ...]) -> type[BaseModel] | None:
-    """The pydantic model class that a (parent) field location refers to."""
-    cls: type[BaseModel] = Scenario
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        field = cls.model_fields.get(str(part))
-        if field is None:
-            # a dict key (variants[i].environment.<item>) keeps the current value type
-            continue
-        models = [c for c in _unwrap(field.annotation) if isinstance(c, type) and issubclass(c, BaseModel)]
-        if not models:
-            return None
-        cls = models[0]
-    return cls
-
-
-def _problems(exc: ValidationError) -> list[tuple[str, str]]:
-    out = []
-    for e in exc.errors(include_url=False):
-        loc = tuple(e["loc"])
-        msg = str(e["msg"])
-        if e["type"] == "extra_forbidden":
-            parent = _model_at(loc[:-1])
-            valid = f"; valid keys are: {', '.join(parent.model_fields)}" if parent is not None else ""
-            msg = f"unknown key {loc[-1]!r}{valid}"
-        elif e["type"] == "string_pattern_mismatch":
-            msg = "use letters, digits, '_', '.' and '-' only (no spaces), starting with a letter or digit"
-        elif e["type"] == "missing" and loc and isinstance(loc[-1], int):
-            msg = f"too few numbers (item {loc[-1]} is missing)"
-            loc = loc[:-1]
-        elif e["type"] == "missing":
-            msg = "required field is missing"
-        elif msg.startswith("Value error, "):
-            msg = msg[len("Value error, "):]
-        if e["type"] not in ("missing", "extra_forbidden") and "input" in e and not isinstance(e["input"], dict):
-            msg += f" (got {e['input']!r})"
-        out.append((_loc(loc), msg))
-    return out
+_PATTERN_HINT = "use letters, digits, '_', '.' and '-' only (no spaces), starting with a letter or digit"
 
 
 def _validate(data: Any, source: str, base_dir: Path) -> Scenario:
@@ -624,7 +560,7 @@ def _validate(data: Any, source: str, base_dir: Path) -> Scenario:
     try:
         s = Scenario.model_validate(dict(data))
     except ValidationError as exc:
-        raise ScenarioError(source, _problems(exc)) from None
+        raise ScenarioError(source, validation_problems(exc, Scenario, pattern_hint=_PATTERN_HINT)) from None
     s._base_dir = base_dir
     s._source = source
     return s
@@ -673,14 +609,7 @@ def load_scenario(path: str | Path) -> Scenario:
             message names the file, the field path and the problem.
     """
     p = Path(path)
-    if not p.is_file():
-        raise ScenarioError(p, [("", "scenario file not found")])
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ScenarioError(p, [("", f"not valid YAML: {exc}")]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(p, [("", f"cannot read the file: {exc}")]) from None
+    data = read_yaml(p, ScenarioError, "scenario file")
     return parse_scenario(data, source=str(p), base_dir=p.parent)
 
 

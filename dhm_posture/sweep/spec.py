@@ -70,7 +70,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -91,6 +90,7 @@ from dhm_posture.scenario import (
     load_scenario,
     parse_scenario,
 )
+from dhm_posture.specfiles import read_yaml, validation_problems
 
 __all__ = [
     "Design",
@@ -413,34 +413,6 @@ class SweepSpec(_Spec):
 
 
 # --------------------------------------------------------------------------- loading
-def _loc(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
-    return out
-
-
-def _problems(exc: ValidationError) -> list[tuple[str, str]]:
-    out = []
-    for e in exc.errors(include_url=False):
-        loc = tuple(e["loc"])
-        msg = str(e["msg"])
-        if e["type"] == "extra_forbidden":
-            msg = f"unknown key {loc[-1]!r}"
-            parent: type[BaseModel] | None = {"factors": Factor, "design": Design, "report": ReportSpec,
-                                              "dimensions": Dimension}.get(str(loc[0])) if len(loc) > 1 else SweepSpec
-            if parent is not None:
-                msg += f"; valid keys are: {', '.join(parent.model_fields)}"
-        elif e["type"] == "missing":
-            msg = "required field is missing"
-        elif msg.startswith("Value error, "):
-            msg = msg[len("Value error, "):]
-        if e["type"] not in ("missing", "extra_forbidden") and "input" in e and not isinstance(e["input"], dict):
-            msg += f" (got {e['input']!r})"
-        out.append((_loc(loc), msg))
-    return out
-
-
 def parse_sweep(data: Any, *, source: str = "<sweep>", base_dir: str | Path | None = None) -> SweepSpec:
     """Validate a sweep spec given as a mapping (the parsed YAML), load its base scenario and
     check that every case builds a valid scenario.
@@ -463,7 +435,7 @@ def parse_sweep(data: Any, *, source: str = "<sweep>", base_dir: str | Path | No
     try:
         spec = SweepSpec.model_validate(dict(data))
     except ValidationError as exc:
-        raise SweepError(source, _problems(exc)) from None
+        raise SweepError(source, validation_problems(exc, SweepSpec)) from None
     spec._source = source
     spec._base_dir = Path.cwd() if base_dir is None else Path(base_dir)
     try:
@@ -524,12 +496,5 @@ def load_sweep(path: str | Path) -> SweepSpec:
         SweepError: the file is missing or not YAML, or its content does not validate.
     """
     p = Path(path)
-    if not p.is_file():
-        raise SweepError(p, [("", "sweep spec file not found")])
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise SweepError(p, [("", f"not valid YAML: {exc}")]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SweepError(p, [("", f"cannot read the file: {exc}")]) from None
+    data = read_yaml(p, SweepError, "sweep spec file")
     return parse_sweep(data, source=str(p), base_dir=p.parent)
