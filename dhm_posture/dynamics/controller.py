@@ -73,6 +73,7 @@ import numpy as np
 
 from dhm_posture.dynamics.mjcf import MjcfIndex
 from dhm_posture.errors import DhmPostureError
+from dhm_posture.frames import tangent_basis
 
 if TYPE_CHECKING:
     import mujoco
@@ -281,13 +282,6 @@ def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
     return angle / (2.0 * math.sin(angle)) * v
 
 
-def _tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1 = np.cross(n, a)
-    t1 /= np.linalg.norm(t1)
-    return t1, np.cross(n, t1)
-
-
 class _Qp:
     """A dense QP ``min 1/2 x'Hx + g'x  s.t.  lba <= A x <= uba``.
 
@@ -459,7 +453,7 @@ class WholeBodyController:
             if t1 is not None:
                 t2 = np.cross(n, t1)
             else:
-                t1, t2 = _tangents(n)
+                t1, t2 = tangent_basis(n)
             mu = c.mu * self.k.cone_margin
             self.E[5 * i: 5 * i + 5, 3 * i: 3 * i + 3] = np.array([n, mu * n - t1, mu * n + t1, mu * n - t2,
                                                                    mu * n + t2])
@@ -612,7 +606,7 @@ class WholeBodyController:
                 mj.mj_jacDot(self.m, d, jdp, None, p1, body)
                 lin1 = -(jdp @ qd) - k.contact_kd * (J1 @ qd) - k.contact_kp * (p1 - self.p0[i1])
                 line = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
-                u1, u2 = _tangents(line)
+                u1, u2 = tangent_basis(line)
                 U = np.array([u1, u2])
                 A[r: r + 2], rhs[r: r + 2] = U @ J1, U @ lin1
                 r += 2

@@ -490,7 +490,8 @@ def _static_reference(mjm: Any, idx: Any, qpos: np.ndarray, points: Sequence[Any
     """
     import mujoco
 
-    from dhm_posture.dynamics.controller import _Qp, _tangents
+    from dhm_posture.dynamics.controller import _Qp
+    from dhm_posture.frames import tangent_basis
 
     d = mujoco.MjData(mjm)
     d.qpos[:] = qpos
@@ -512,7 +513,7 @@ def _static_reference(mjm: Any, idx: Any, qpos: np.ndarray, points: Sequence[Any
         mujoco.mj_jac(mjm, d, jp, None, p, c.body)
         Jc[3 * i: 3 * i + 3] = jp
         n = np.asarray(c.normal, float) / np.linalg.norm(c.normal)
-        t1, t2 = _tangents(n)
+        t1, t2 = tangent_basis(n)
         E[5 * i: 5 * i + 5, 3 * i: 3 * i + 3] = np.array([n, c.mu * n - t1, c.mu * n + t1, c.mu * n - t2,
                                                           c.mu * n + t2])
     # tau = e[a] - Jc[:, a]^T f ; base: e[b] - Jc[:, b]^T f = 0

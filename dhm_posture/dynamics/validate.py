@@ -57,6 +57,7 @@ from dhm_posture.dynamics.controller import (
 from dhm_posture.dynamics.mjcf import build_mujoco
 from dhm_posture.dynamics.stepping import advance
 from dhm_posture.errors import DhmPostureError
+from dhm_posture.frames import frame_with_z
 from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.result import PostureResult
 
@@ -268,11 +269,8 @@ def _pads(supports: list[dict[str, Any]]) -> Environment | None:
         if _on_floor(s["surface"]):
             continue
         n = s["normal"] / np.linalg.norm(s["normal"])
-        a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-        x = np.cross(a, n)
-        x /= np.linalg.norm(x)
         T = np.eye(4)
-        T[:3, :3] = np.column_stack([x, np.cross(n, x), n])
+        T[:3, :3] = frame_with_z(n)
         T[:3, 3] = s["position"] - n * PAD_SIZE_M[2] / 2
         box = trimesh.creation.box(extents=PAD_SIZE_M, transform=T)
         objs.append(EnvironmentObject(f"pad{k}_{s['site']}", box, mu=max(s["mu"], 0.0)))

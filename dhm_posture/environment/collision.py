@@ -64,6 +64,7 @@ import trimesh
 
 from dhm_posture.environment.meshes import Environment, UnknownObject
 from dhm_posture.errors import DhmPostureError, UnknownSegment
+from dhm_posture.frames import frame_with_z
 from dhm_posture.model.human import HumanModel
 
 __all__ = [
@@ -378,11 +379,7 @@ def _frame_from_axis(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
     L = float(np.linalg.norm(d))
     if L < _MIN_CAPSULE_LENGTH:
         return np.eye(3)
-    z = d / L
-    a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(a, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    return frame_with_z(d)
 
 
 # ---------------------------------------------------------------------------------------------- checker

@@ -16,6 +16,7 @@ import numpy as np
 from dhm_posture.contact.forces import force_bounds, force_initial
 from dhm_posture.contact.surfaces import Cylinder, PlanarRegion
 from dhm_posture.errors import PostureError
+from dhm_posture.frames import tangent_basis
 from dhm_posture.model.human import HumanModel
 from dhm_posture.model.statics import GRAVITY
 from dhm_posture.solve.problem import PostureProblem, StageSolution, structure_key
@@ -113,11 +114,6 @@ def root_pose(model: HumanModel, stance: Stance) -> np.ndarray:
     return place @ model.neutral_root_pose(stance.root)
 
 
-def _orthonormal(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(z, a)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(z, e1)
 
 
 class PosturePredictor:
@@ -200,9 +196,9 @@ class PosturePredictor:
         if task is not None:
             p[P["t_pos"]] = task.target.position
             if task.target.z_axis is not None:
-                p[P["t_z"]] = np.concatenate([task.target.z_axis, *_orthonormal(task.target.z_axis)])
+                p[P["t_z"]] = np.concatenate([task.target.z_axis, *tangent_basis(task.target.z_axis)])
             if task.target.x_axis is not None:
-                p[P["t_x"]] = np.concatenate([task.target.x_axis, *_orthonormal(task.target.x_axis)])
+                p[P["t_x"]] = np.concatenate([task.target.x_axis, *tangent_basis(task.target.x_axis)])
             p[P["t_wrench"]] = np.concatenate([task.force, task.moment])
         for i, c in enumerate(supports):
             p[P[f"geom{i}"]] = c.surface.geometry_vector()

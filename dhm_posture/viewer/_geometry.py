@@ -7,6 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 import trimesh
 
+from dhm_posture.frames import frame_with_z
+
 __all__ = ["arrow_mesh", "capsule_mesh_local", "closed_polyline", "rotation_to_wxyz"]
 
 
@@ -32,11 +34,7 @@ def rotation_to_wxyz(R: np.ndarray) -> np.ndarray:
 
 def _align_z(d: np.ndarray) -> np.ndarray:
     """A rotation matrix whose z column is the unit vector ``d``."""
-    z = d / np.linalg.norm(d)
-    a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(a, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    return frame_with_z(d)
 
 
 def capsule_mesh_local(p0: np.ndarray, p1: np.ndarray, radius: float) -> trimesh.Trimesh:

@@ -42,6 +42,7 @@ from dhm_posture.environment.extraction import extract_features
 from dhm_posture.environment.features import FeatureSet
 from dhm_posture.environment.meshes import Environment
 from dhm_posture.errors import DhmPostureError
+from dhm_posture.frames import tangent_basis
 from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.viewer._data import ValidationSeries, ViewerError, WhatIf, alternative_label, apply_what_if
@@ -760,10 +761,7 @@ class PostureViewer:
             if f is not None and f.kind == "plane":
                 return closed_polyline(np.asarray(f.boundary_world(), float) + 0.002 * normal)
         n = normal / max(float(np.linalg.norm(normal)), 1e-9)
-        a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        u = np.cross(n, a)
-        u /= np.linalg.norm(u)
-        v = np.cross(n, u)
+        u, v = tangent_basis(n)
         sq = [position + 0.05 * (su * u + sv * v) + 0.002 * n for su, sv in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
         return closed_polyline(np.asarray(sq))
 

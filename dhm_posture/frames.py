@@ -1,0 +1,41 @@
+"""Orthonormal frames built around one given direction (contact normals, capsule axes, arrows)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["frame_with_z", "tangent_basis"]
+
+
+def _helper_axis(v: np.ndarray) -> np.ndarray:
+    """World x, or world y when ``v`` is within ~26 deg of x: never parallel to ``v``."""
+    return np.array([1.0, 0.0, 0.0]) if abs(v[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+
+
+def tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors ``(t1, t2)`` with ``(t1, t2, n)`` right-handed and orthonormal.
+
+    Args:
+        n: a unit vector (a contact normal).
+
+    Returns:
+        ``t1 = n x a / |n x a|`` for a fixed helper axis ``a`` (world x, or y near x), ``t2 = n x t1``.
+    """
+    t1 = np.cross(n, _helper_axis(n))
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(n, t1)
+
+
+def frame_with_z(d: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose third column is the unit vector along ``d``.
+
+    Args:
+        d: a non-zero vector (a capsule axis, an arrow, a pad normal).
+
+    Returns:
+        ``[x, y, z]`` with ``z = d/|d|``, ``x = a x z / |a x z|`` for the helper axis ``a``, ``y = z x x``.
+    """
+    z = np.asarray(d, float) / np.linalg.norm(d)
+    x = np.cross(_helper_axis(z), z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
