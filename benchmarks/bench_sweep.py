@@ -2,50 +2,50 @@
 
 Figures (one JSON line each):
 
-* ``cases_per_s_1_worker`` / ``cases_per_s_2_workers``: the same 24-case grid (manikins 5F and 50M
-  x table heights 0.75-1.05 m x push 20/50/80 N), each run from scratch in a fresh run directory
-  (worker start-up and problem building included, as a user pays them); ``speedup_2_over_1``,
-  goal >= 1.7;
-* ``sweep_200_wall_s``: ``environments/sweeps/a_lhs_200.yaml`` (200 Latin-hypercube samples of
-  6 manikins x table height 0.70-1.10 m x push 20-80 N) with ``--workers`` (default 2), goal <= 120 s;
-* what the time goes to: median solve time of a case that needs support and of one that does not,
-  and the share of cases needing support (from the stored ``solve_time_s``), and the CPU time of the
-  worker processes (``getrusage(RUSAGE_CHILDREN)``), which other users of a shared machine do not
-  inflate: ``speedup_bound_from_cpu`` = 2 x CPU(1 worker) / CPU(2 workers) is the speed-up two free
-  cores would give (below 2 only by the work the second worker repeats: start-up, problem builds).
+* ``cases_per_s_1_worker`` / ``cases_per_s_2_workers`` and ``speedup_2_over_1`` (goal >= 1.7):
+  ``environments/sweeps/a_percentile_table_push.yaml`` (90 cases: 6 manikins x 5 table heights x
+  3 push forces), each run from scratch in a fresh run directory (worker start-up and problem
+  builds included, as a user pays them), in ``--rounds`` rounds (default 2) of one 1-worker and one
+  2-worker run, the order alternating between rounds so that a drift of the machine's speed does
+  not favour one side; the figures are the medians over the rounds;
+* ``sweep_200_wall_s`` (goal <= 120 s): ``environments/sweeps/a_lhs_200.yaml`` (200 Latin-hypercube
+  samples of 6 manikins x table height 0.70-1.10 m x push 20-80 N) on ``--workers`` (default 2);
+* what limits the speed-up: the CPU time of the worker processes (``getrusage(RUSAGE_CHILDREN)``;
+  ``speedup_bound_from_cpu`` = 2 x CPU(1 worker) / CPU(2 workers)), and the share of the two
+  vCPUs' time the hypervisor gave to other machines while we ran (``steal`` in ``/proc/stat``:
+  ``steal_share_1_worker`` / ``steal_share_2_workers``).
 
-Peer: none (no other DHM sweep tool on this machine); the ratio 1 -> 2 workers is the figure that
-compares across machines. The machine is shared: the load average is printed before and after.
+Peer: the machine itself. ``reference_speedup`` is the 1 -> 2 process speed-up of a CPU-bound
+pure-Python loop started the same way (spawned processes, same total work), measured in each round
+next to the sweeps; ``speedup_vs_reference`` = speedup_2_over_1 / reference_speedup is the share of
+what this machine gives two processes at that moment that the sweep runner turns into cases.
 
-Run: ``.venv/bin/python benchmarks/bench_sweep.py [--workers 2] [--skip-200]``
+Run: ``.venv/bin/python benchmarks/bench_sweep.py [--rounds 2] [--workers 2] [--skip-200]``
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import resource
 import statistics
 import sys
 import tempfile
+import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Self
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import figure, machine
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "environments" / "sweeps"
-
-GRID_24 = {
-    "name": "bench_grid_24",
-    "base": "../a_reach_over_box.yaml",
-    "dimensions": {"table_height_m": {"reference": 0.75,
-                                      "moves": ["environment.table.offset_z_m", "task.target.offset_z_m"]}},
-    "force_direction": [1, 0, 0],
-    "factors": [{"name": "manikin", "values": ["5F", "50M"]},
-                {"name": "table_height_m", "values": [0.75, 0.85, 0.95, 1.05]},
-                {"name": "push_N", "set": "task.force.magnitude_N", "values": [20, 50, 80]}],
-}
+SPEEDUP_SWEEP = SWEEPS / "a_percentile_table_push.yaml"
+SWEEP_200 = SWEEPS / "a_lhs_200.yaml"
+#: iterations of the reference loop per process (~4 s on this machine)
+REFERENCE_ITERATIONS = 25_000_000
 
 
 def _load() -> str:
@@ -53,13 +53,60 @@ def _load() -> str:
     return f"{a:.2f} {b:.2f} {c:.2f}"
 
 
-def _children_cpu() -> float:
-    """CPU time [s] of the finished (joined) child processes so far: the workers of the local pool."""
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
+def _proc_stat() -> list[int]:
+    """The aggregate ``cpu`` line of /proc/stat (user nice system idle iowait irq softirq steal ...)."""
+    with open("/proc/stat") as fh:
+        return [int(x) for x in fh.readline().split()[1:]]
 
 
-def _breakdown(run_dir: Path) -> dict[str, float]:
+@dataclass
+class Window:
+    """Wall time, CPU time of finished child processes and the hypervisor's steal over a block."""
+
+    wall_s: float = 0.0
+    children_cpu_s: float = 0.0
+    steal_s: float = 0.0
+
+    def __enter__(self) -> Self:
+        self._t = time.perf_counter()
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        self._c = r.ru_utime + r.ru_stime
+        self._s = _proc_stat()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.wall_s = time.perf_counter() - self._t
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        self.children_cpu_s = r.ru_utime + r.ru_stime - self._c
+        ticks = os.sysconf("SC_CLK_TCK")
+        self.steal_s = (_proc_stat()[7] - self._s[7]) / ticks
+
+    def steal_share(self, cores: int = 2) -> float:
+        """Share of the ``cores`` vCPUs' time taken by the hypervisor [-]."""
+        return self.steal_s / (cores * self.wall_s) if self.wall_s > 0 else float("nan")
+
+
+def _spin(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i % 7
+    return s
+
+
+def reference_speedup() -> tuple[float, float, float]:
+    """(1-process wall, 2-process wall for twice the work, speed-up) of a CPU-bound Python loop."""
+    ctx = multiprocessing.get_context("spawn")
+    walls = {}
+    for n in (1, 2):
+        with ctx.Pool(n) as pool:
+            pool.map(_spin, [1000] * n)                    # start-up, not timed
+            t = time.perf_counter()
+            pool.map(_spin, [REFERENCE_ITERATIONS] * n, chunksize=1)
+            walls[n] = time.perf_counter() - t
+    return walls[1], walls[2], 2 * walls[1] / walls[2]
+
+
+def _breakdown(run_dir: Path) -> dict[str, object]:
     from dhm_posture.sweep.store import read_run
 
     _, rows = read_run(run_dir)
@@ -67,54 +114,73 @@ def _breakdown(run_dir: Path) -> dict[str, float]:
     uns = [r["solve_time_s"] for r in rows if not r["support_needed"]]
     return {"median_supported_s": statistics.median(sup) if sup else float("nan"),
             "median_unsupported_s": statistics.median(uns) if uns else float("nan"),
-            "share_supported": len(sup) / len(rows), "cpu_s": sum(r["solve_time_s"] for r in rows),
+            "share_supported": len(sup) / len(rows), "sum_case_s": sum(r["solve_time_s"] for r in rows),
             "status": {s: sum(r["status"] == s for r in rows) for s in ("feasible", "infeasible", "error")}}
 
 
+def _run(spec: object, out: Path, n: int) -> tuple[object, Window]:
+    from dhm_posture.sweep import run_sweep
+
+    with Window() as w:
+        s = run_sweep(spec, out, workers=n, progress=False)  # type: ignore[arg-type]
+    b = _breakdown(s.run_dir)
+    print(f"  {s.n_solved} cases on {n} worker(s): {s.wall_time_s:.1f} s wall ({s.cases_per_s:.3f} cases/s), "
+          f"worker CPU {w.children_cpu_s:.1f} s, sum of case times {b['sum_case_s']:.1f} s, median case "
+          f"{b['median_supported_s']:.2f} s with support / {b['median_unsupported_s']:.2f} s without "
+          f"({100 * b['share_supported']:.0f} % need support), status {b['status']}; hypervisor steal "
+          f"{w.steal_s:.1f} s ({100 * w.steal_share():.1f} % of 2 vCPUs); load {_load()}", flush=True)
+    return s, w
+
+
 def main() -> None:
-    from dhm_posture.sweep import load_sweep, parse_sweep, run_sweep
+    from dhm_posture.sweep import load_sweep
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=2, help="rounds of 1- and 2-worker runs (default 2)")
     ap.add_argument("--workers", type=int, default=2, help="workers of the 200-case sweep (default 2)")
     ap.add_argument("--skip-200", action="store_true", help="only the 1- vs 2-worker figures")
     args = ap.parse_args()
     print("machine:", machine())
     print("load average before:", _load())
-    spec = parse_sweep(GRID_24, source="bench_grid_24", base_dir=SWEEPS)
-    rates = {}
+    spec = load_sweep(SPEEDUP_SWEEP)
+    rates: dict[int, list[float]] = {1: [], 2: []}
+    cpu: dict[int, list[float]] = {1: [], 2: []}
+    steal: dict[int, list[float]] = {1: [], 2: []}
+    ratios, refs = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        cpu = {}
-        for n in (1, 2):
-            c0 = _children_cpu()
-            s = run_sweep(spec, Path(tmp) / f"w{n}", workers=n, progress=False)
-            cpu[n] = _children_cpu() - c0
-            rates[n] = s.cases_per_s
-            b = _breakdown(s.run_dir)
-            print(f"  24 cases on {n} worker(s): {s.wall_time_s:.1f} s wall, worker CPU {cpu[n]:.1f} s, "
-                  f"sum of case times {b['cpu_s']:.1f} s, "
-                  f"median case {b['median_supported_s']:.2f} s with support / {b['median_unsupported_s']:.2f} s "
-                  f"without ({100 * b['share_supported']:.0f} % need support), status {b['status']}; "
-                  f"load {_load()}")
-            figure("sweep", f"cases_per_s_{n}_worker{'s' if n > 1 else ''}", s.cases_per_s, "cases/s",
-                   "-", "none")
-        figure("sweep", "speedup_2_over_1", rates[2] / rates[1], "x", ">= 1.7", "none")
-        # what 2 cores could give if the machine were not shared: 1-worker CPU over half the 2-worker CPU
-        figure("sweep", "speedup_bound_from_cpu", 2 * cpu[1] / cpu[2], "x", ">= 1.7", "none")
+        for k in range(args.rounds):
+            order = (1, 2) if k % 2 == 0 else (2, 1)
+            r1, r2, ref = reference_speedup()
+            refs.append(ref)
+            print(f"round {k + 1}: reference loop 1 process {r1:.2f} s, 2 processes (twice the work) {r2:.2f} s: "
+                  f"speed-up {ref:.2f}", flush=True)
+            got = {}
+            for n in order:
+                s, w = _run(spec, Path(tmp) / f"r{k}-w{n}", n)
+                got[n] = s.cases_per_s  # type: ignore[attr-defined]
+                rates[n].append(got[n])
+                cpu[n].append(w.children_cpu_s)
+                steal[n].append(w.steal_share())
+            ratios.append(got[2] / got[1])
+            print(f"round {k + 1}: speed-up {ratios[-1]:.3f} (order {order})", flush=True)
+        med = statistics.median
+        figure("sweep", "cases_per_s_1_worker", med(rates[1]), "cases/s", "-", "none")
+        figure("sweep", "cases_per_s_2_workers", med(rates[2]), "cases/s", "-", "none")
+        figure("sweep", "speedup_2_over_1", med(ratios), "x", ">= 1.7", "none")
+        figure("sweep", "speedup_bound_from_cpu", med([2 * a / b for a, b in zip(cpu[1], cpu[2])]), "x", "-", "none")
+        figure("sweep", "steal_share_1_worker", 100 * med(steal[1]), "%", "-", "none")
+        figure("sweep", "steal_share_2_workers", 100 * med(steal[2]), "%", "-", "none")
+        figure("sweep", "reference_speedup", med(refs), "x", "-", "pure-Python loop, 1 -> 2 spawned processes")
+        figure("sweep", "speedup_vs_reference", med(ratios) / med(refs), "x", "-",
+               "pure-Python loop, 1 -> 2 spawned processes")
         if not args.skip_200:
-            spec200 = load_sweep(SWEEPS / "a_lhs_200.yaml")
-            c0 = _children_cpu()
-            s = run_sweep(spec200, Path(tmp) / "lhs200", workers=args.workers, progress=False)
-            cpu200 = _children_cpu() - c0
-            b = _breakdown(s.run_dir)
-            print(f"  200 cases on {args.workers} workers: {s.wall_time_s:.1f} s wall ({s.cases_per_s:.2f} cases/s), "
-                  f"worker CPU {cpu200:.1f} s, "
-                  f"sum of case times {b['cpu_s']:.1f} s, median case {b['median_supported_s']:.2f} s with "
-                  f"support / {b['median_unsupported_s']:.2f} s without ({100 * b['share_supported']:.0f} % need "
-                  f"support), status {b['status']}; load {_load()}")
-            figure("sweep", "sweep_200_wall_s", s.wall_time_s, "s", "<= 120", "none")
-            figure("sweep", "sweep_200_cases_per_s", s.cases_per_s, "cases/s", ">= 1.67", "none")
-            figure("sweep", "sweep_200_sum_case_s", b["cpu_s"], "s", "-", "none")
-            figure("sweep", "sweep_200_worker_cpu_s", cpu200, "s", "<= 240 (2 cores x 120 s)", "none")
+            s, w = _run(load_sweep(SWEEP_200), Path(tmp) / "lhs200", args.workers)
+            b = _breakdown(s.run_dir)  # type: ignore[attr-defined]
+            figure("sweep", "sweep_200_wall_s", s.wall_time_s, "s", "<= 120", "none")  # type: ignore[attr-defined]
+            figure("sweep", "sweep_200_cases_per_s", s.cases_per_s, "cases/s", ">= 1.67", "none")  # type: ignore[attr-defined]
+            figure("sweep", "sweep_200_sum_case_s", float(b["sum_case_s"]), "s", "-", "none")  # type: ignore[arg-type]
+            figure("sweep", "sweep_200_worker_cpu_s", w.children_cpu_s, "s", "<= 240 (2 cores x 120 s)", "none")
+            figure("sweep", "sweep_200_steal_share", 100 * w.steal_share(), "%", "-", "none")
     print("load average after:", _load())
 
 

@@ -226,7 +226,8 @@ def test_bad_runner_options(tmp_path: Path, capsys: pytest.CaptureFixture[str], 
 
 def test_manikin_affinity_and_work_stealing() -> None:
     """The local scheduler gives each worker the cases of the manikins it has built; an idle worker
-    takes an untouched manikin first, and steals from the largest group left only at the end."""
+    takes an untouched manikin first, and steals (the last case) from the largest group left only at
+    the end."""
     from collections import deque
     from types import SimpleNamespace
 
@@ -238,9 +239,37 @@ def test_manikin_affinity_and_work_stealing() -> None:
     order = [(w, _pick(w, slots, groups)) for w in (w0, w1, w0, w1, w1, w0, w1)]  # type: ignore[arg-type]
     assert [(("w0" if w is w0 else "w1"), c) for w, c in order] == [
         ("w0", "a0"), ("w1", "b0"), ("w0", "a1"), ("w1", "b1"),
-        ("w1", "a2"),          # B is done: w1 steals from A (it builds A's problems too)
-        ("w0", "a3"), ("w1", None)]
+        ("w1", "a3"),          # B is done: w1 steals A's last case (it builds A's problems too)
+        ("w0", "a2"), ("w1", None)]
     assert w0.owned == [("A",)] and w1.owned == [("B",), ("A",)]
+
+
+def test_work_stealing_only_where_it_pays() -> None:
+    """A worker steals only when the owner's work left exceeds the manikin's build time plus the
+    stolen case, both estimated from the cases finished so far (first case on a worker vs later)."""
+    from types import SimpleNamespace
+
+    from dhm_posture.sweep.runner import _Plan
+
+    def case(m: str, i: int) -> SimpleNamespace:
+        return SimpleNamespace(manikin_key=(m,), index=i, case_id=f"{m}{i}")
+
+    plan = _Plan([case("A", i) for i in range(6)] + [case("B", 10)])   # type: ignore[list-item]
+    w0, w1 = SimpleNamespace(owned=[], built=set()), SimpleNamespace(owned=[], built=set())
+    slots = [w0, w1]
+    a0, b0 = plan.pick(w0, slots), plan.pick(w1, slots)                  # type: ignore[arg-type]
+    assert (a0.case_id, b0.case_id) == ("A0", "B10")
+    plan.record(w0, a0, SimpleNamespace(solve_time_s=3.0))               # type: ignore[arg-type]  # builds A
+    plan.record(w1, b0, SimpleNamespace(solve_time_s=3.0))               # type: ignore[arg-type]
+    a1 = plan.pick(w0, slots)                                            # type: ignore[arg-type]
+    plan.record(w0, a1, SimpleNamespace(solve_time_s=0.5))               # type: ignore[arg-type]
+    assert plan.case_time(("A",)) == 0.5 and plan.build_time(("A",)) == 2.5
+    # A has 4 cases left = 2.0 s of work < 2.5 s build + 0.5 s case: w1 waits, w0 finishes A
+    assert plan.pick(w1, slots) is None                                  # type: ignore[arg-type]
+    # with 8 cases (4 s) left, stealing the last one pays
+    plan.groups[("A",)].extend(case("A", i) for i in range(6, 10))
+    stolen = plan.pick(w1, slots)                                        # type: ignore[arg-type]
+    assert stolen.case_id == "A9" and w1.owned == [("B",), ("A",)]
 
 
 def test_summary_table_figures() -> None:
