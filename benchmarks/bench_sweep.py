@@ -10,10 +10,15 @@ Figures (one JSON line each):
   not favour one side; the figures are the medians over the rounds;
 * ``sweep_200_wall_s`` (goal <= 120 s): ``environments/sweeps/a_lhs_200.yaml`` (200 Latin-hypercube
   samples of 6 manikins x table height 0.70-1.10 m x push 20-80 N) on ``--workers`` (default 2);
-* what limits the speed-up: the CPU time of the worker processes (``getrusage(RUSAGE_CHILDREN)``;
-  ``speedup_bound_from_cpu`` = 2 x CPU(1 worker) / CPU(2 workers)), and the share of the two
-  vCPUs' time the hypervisor gave to other machines while we ran (``steal`` in ``/proc/stat``:
-  ``steal_share_1_worker`` / ``steal_share_2_workers``).
+* what limits the speed-up, from the CPU time of the worker processes (``getrusage(RUSAGE_CHILDREN)``):
+  ``pool_efficiency_2_workers`` = CPU(2 workers) / (2 x wall): how busy the runner keeps the two
+  workers (start-up, load balance, the parent's share); ``cpu_inflation_2_workers`` = CPU(2 workers)
+  / CPU(1 worker) for the same 90 cases: > 1 where the same work costs more CPU when both vCPUs run
+  (the cases and their solver iterations are identical, so this is the machine, plus the problems a
+  second worker builds again); ``speedup_bound_from_cpu`` = 2 / cpu_inflation; and the share of
+  the two vCPUs' time the hypervisor gave to other machines while we ran (``steal`` in
+  ``/proc/stat``: ``steal_share_1_worker`` / ``steal_share_2_workers``). The speed-up is about
+  pool_efficiency(2) / pool_efficiency(1) x speedup_bound_from_cpu, less the time stolen.
 
 Peer: the machine itself. ``reference_speedup`` is the 1 -> 2 process speed-up of a CPU-bound
 pure-Python loop started the same way (spawned processes, same total work), measured in each round
@@ -146,6 +151,7 @@ def main() -> None:
     rates: dict[int, list[float]] = {1: [], 2: []}
     cpu: dict[int, list[float]] = {1: [], 2: []}
     steal: dict[int, list[float]] = {1: [], 2: []}
+    eff: dict[int, list[float]] = {1: [], 2: []}
     ratios, refs = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.rounds):
@@ -161,6 +167,7 @@ def main() -> None:
                 rates[n].append(got[n])
                 cpu[n].append(w.children_cpu_s)
                 steal[n].append(w.steal_share())
+                eff[n].append(w.children_cpu_s / (n * s.wall_time_s))  # type: ignore[attr-defined]
             ratios.append(got[2] / got[1])
             print(f"round {k + 1}: speed-up {ratios[-1]:.3f} (order {order})", flush=True)
         med = statistics.median
@@ -168,6 +175,9 @@ def main() -> None:
         figure("sweep", "cases_per_s_2_workers", med(rates[2]), "cases/s", "-", "none")
         figure("sweep", "speedup_2_over_1", med(ratios), "x", ">= 1.7", "none")
         figure("sweep", "speedup_bound_from_cpu", med([2 * a / b for a, b in zip(cpu[1], cpu[2])]), "x", "-", "none")
+        figure("sweep", "cpu_inflation_2_workers", med([b / a for a, b in zip(cpu[1], cpu[2])]), "x", "-", "none")
+        figure("sweep", "pool_efficiency_1_worker", med(eff[1]), "-", "-", "none")
+        figure("sweep", "pool_efficiency_2_workers", med(eff[2]), "-", "-", "none")
         figure("sweep", "steal_share_1_worker", 100 * med(steal[1]), "%", "-", "none")
         figure("sweep", "steal_share_2_workers", 100 * med(steal[2]), "%", "-", "none")
         figure("sweep", "reference_speedup", med(refs), "x", "-", "pure-Python loop, 1 -> 2 spawned processes")
