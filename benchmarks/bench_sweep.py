@@ -5,7 +5,7 @@ Figures (one JSON line each):
 * ``cases_per_s_1_worker`` / ``cases_per_s_2_workers`` and ``speedup_2_over_1`` (goal >= 1.7):
   ``environments/sweeps/a_percentile_table_push.yaml`` (90 cases: 6 manikins x 5 table heights x
   3 push forces), each run from scratch in a fresh run directory (worker start-up and problem
-  builds included, as a user pays them), in ``--rounds`` rounds (default 2) of one 1-worker and one
+  builds included, as a user pays them), in ``--rounds`` rounds (default 3) of one 1-worker and one
   2-worker run, the order alternating between rounds so that a drift of the machine's speed does
   not favour one side; the figures are the medians over the rounds;
 * ``sweep_200_wall_s`` (goal <= 120 s): ``environments/sweeps/a_lhs_200.yaml`` (200 Latin-hypercube
@@ -25,7 +25,7 @@ pure-Python loop started the same way (spawned processes, same total work), meas
 next to the sweeps; ``speedup_vs_reference`` = speedup_2_over_1 / reference_speedup is the share of
 what this machine gives two processes at that moment that the sweep runner turns into cases.
 
-Run: ``.venv/bin/python benchmarks/bench_sweep.py [--rounds 2] [--workers 2] [--skip-200]``
+Run: ``.venv/bin/python benchmarks/bench_sweep.py [--rounds 3] [--workers 2] [--skip-200]``
 """
 
 from __future__ import annotations
@@ -141,7 +141,7 @@ def main() -> None:
     from dhm_posture.sweep import load_sweep
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=2, help="rounds of 1- and 2-worker runs (default 2)")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of 1- and 2-worker runs (default 3)")
     ap.add_argument("--workers", type=int, default=2, help="workers of the 200-case sweep (default 2)")
     ap.add_argument("--skip-200", action="store_true", help="only the 1- vs 2-worker figures")
     args = ap.parse_args()
