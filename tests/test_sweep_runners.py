@@ -65,3 +65,31 @@ def test_local_pool_and_dask_local_cluster_store_identical_results(tmp_path: Pat
             assert (r["compression_ratio"], r["compression_level"]) == (0.0, "LOW")
         sup = sorted(c.site for c in p.contacts if c.surface != "floor")
         assert sup == sorted(s.split("@")[0] for s in r["supports"])
+
+
+def _thread_env(_: object) -> tuple[str | None, str | None, int]:
+    import os
+
+    return os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("OMP_NUM_THREADS"), len(os.listdir("/proc/self/task"))
+
+
+def test_local_workers_run_one_blas_thread_and_leave_the_parent_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The pool's workers start with one BLAS/OpenMP thread (the cores are already busy with one worker
+    each); the sweep process's own environment is left as it was; a value the user set is kept."""
+    import multiprocessing
+    import os
+
+    from dhm_posture.sweep import runner
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    monkeypatch.setattr(runner, "run_case", _thread_env)
+    slot = runner._Slot(multiprocessing.get_context("spawn"))
+    try:
+        slot.submit("probe")  # type: ignore[arg-type]
+        blas, omp, threads = next(iter(slot.inflight)).result(timeout=120)
+    finally:
+        slot.ex.shutdown()
+    assert (blas, omp) == ("1", "3")
+    assert threads == 1                      # no BLAS helper threads in the worker
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
