@@ -94,3 +94,77 @@ def test_jit_without_compiler_falls_back_to_the_same_posture(tmp_path, monkeypat
     assert res.feasible and ref.feasible
     assert abs(res.lambda_overall - ref.lambda_overall) <= 1e-9 * ref.lambda_overall
     assert res.task_position_error_m <= 1e-3
+
+
+def _fake_lib(folder, name: str, size: int, used: float):
+    """A cache entry of ``size`` bytes last used at ``used`` [s since the epoch]."""
+    import os
+
+    lib = folder / f"{name}.so"
+    lib.write_bytes(b"\0" * size)
+    os.utime(lib, (used, used))
+    return lib
+
+
+def test_prune_cache_deletes_the_least_recently_used_down_to_the_limit(tmp_path):
+    now = 1_000_000.0
+    day = 86400.0
+    _fake_lib(tmp_path, "old", 400, now - 3 * day)
+    _fake_lib(tmp_path, "mid", 300, now - 2 * day)
+    _fake_lib(tmp_path, "new", 200, now - 1 * day)
+    _fake_lib(tmp_path, "busy", 500, now - 60)          # used a minute ago: kept whatever the size
+    stale = tmp_path / ".build_x"
+    stale.mkdir()
+    import os
+
+    os.utime(stale, (now - day, now - day))
+    assert comp.cache_info(tmp_path).total_bytes == 1400
+    info = comp.prune_cache(800, folder=tmp_path, now=now)
+    # 1400 -> delete old (1000), mid (700 <= 800): stop; busy and new stay
+    assert sorted(p.name for p in tmp_path.glob("*.so")) == ["busy.so", "new.so"]
+    assert set(info.removed) == {"old.so", "mid.so", ".build_x"} and info.freed_bytes == 700
+    assert (info.n_libraries, info.total_bytes) == (2, 700)
+    # a limit of 0 keeps only what was used in the last hour; None deletes nothing
+    assert comp.prune_cache(None, folder=tmp_path, now=now).removed == []
+    comp.prune_cache(0, folder=tmp_path, now=now)
+    assert [p.name for p in tmp_path.glob("*.so")] == ["busy.so"]
+    with pytest.raises(ValueError, match="max_bytes"):
+        comp.prune_cache(-1, folder=tmp_path)
+
+
+def test_cache_use_is_recorded_and_builds_prune(tmp_path, monkeypatch):
+    """A cache hit marks the library as used (access time; the modification time stays the build's),
+    and a build prunes the cache to $DHM_POSTURE_CACHE_MAX_MB."""
+    import os
+
+    comp.compile_nlpsols({"demo": _nlp(1.0)}, {"demo": _OPTS}, folder=tmp_path)
+    (lib,) = tmp_path.glob("demo_*.so")
+    os.utime(lib, (1_000.0, 2_000.0))                  # long unused
+    comp.compile_nlpsols({"demo": _nlp(1.0)}, {"demo": _OPTS}, folder=tmp_path)   # a hit
+    st = lib.stat()
+    assert st.st_mtime == 2_000.0 and st.st_atime > 1e9
+    old = _fake_lib(tmp_path, "old_entry", 10_000, 1_000.0)
+    monkeypatch.setenv("DHM_POSTURE_CACHE_MAX_MB", "0.001")   # 1000 bytes
+    comp.compile_nlpsols({"demo": _nlp(2.0)}, {"demo": _OPTS}, folder=tmp_path)   # a build
+    assert not old.exists() and lib.exists() and len(list(tmp_path.glob("demo_*.so"))) == 2
+    monkeypatch.setenv("DHM_POSTURE_CACHE_MAX_MB", "lots")
+    with pytest.raises(comp.DhmPostureError, match="DHM_POSTURE_CACHE_MAX_MB"):
+        comp.cache_max_bytes()
+    with pytest.warns(RuntimeWarning, match="not pruned"):
+        comp.compile_nlpsols({"demo": _nlp(4.0)}, {"demo": _OPTS}, folder=tmp_path)
+
+
+def test_cache_command(tmp_path, monkeypatch, capsys):
+    from dhm_posture.cli import main
+
+    monkeypatch.setenv("DHM_POSTURE_CACHE", str(tmp_path))
+    (tmp_path / "nlp").mkdir()
+    _fake_lib(tmp_path / "nlp", "a", 3_000_000, 1_000.0)
+    _fake_lib(tmp_path / "nlp", "b", 2_000_000, 2_000.0)
+    assert main(["cache"]) == 0
+    assert "2 libraries, 5.0 MB (limit 2000 MB)" in capsys.readouterr().out
+    assert main(["cache", "--prune", "--max-mb", "2.5"]) == 0
+    out = capsys.readouterr().out
+    assert "removed 1 item(s), 3.0 MB" in out and "1 libraries, 2.0 MB (limit 2.5 MB)" in out
+    assert main(["cache", "--prune", "--max-mb", "-3"]) == 2
+    assert "--max-mb" in capsys.readouterr().err

@@ -13,7 +13,7 @@ from types import ModuleType
 
 #: module names (in ``dhm_posture.commands``) in the order they are listed by ``--help``
 COMMANDS: tuple[str, ...] = ("model", "urdf", "solve", "features", "schema", "report", "view", "validate", "simulate", "sweep",
-                              "sweep_report")
+                              "sweep_report", "cache")
 
 
 def load_commands() -> list[ModuleType]:

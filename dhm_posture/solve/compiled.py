@@ -11,6 +11,12 @@ the libraries (~0.1 s).
 Cache directory: ``$DHM_POSTURE_CACHE`` if set, else ``$XDG_CACHE_HOME/dhm_posture`` (default
 ``~/.cache/dhm_posture``), sub-folder ``nlp``. Compiler: ``$CC`` if set, else ``gcc``, else ``cc``.
 Without a working compiler the callers fall back on the uncompiled solvers (with a warning).
+
+Size: a library is ~1-6 MB (one per stage and problem structure; every manikin and contact set is a
+structure of its own). After each build the least recently used libraries are deleted until the
+cache holds at most ``$DHM_POSTURE_CACHE_MAX_MB`` (default :data:`DEFAULT_CACHE_MAX_MB`); a library used or built in the last :data:`PRUNE_MIN_AGE_S` seconds is never deleted (another
+process may be loading it). :func:`cache_info` and :func:`prune_cache` do the same on demand
+(``dhm-posture cache [--prune] [--max-mb N]``).
 """
 
 from __future__ import annotations
@@ -20,8 +26,10 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +37,8 @@ import casadi as ca
 
 from dhm_posture.errors import DhmPostureError
 
-__all__ = ["CompileError", "cache_dir", "compile_nlpsols", "compiled_or_none", "find_compiler"]
+__all__ = ["DEFAULT_CACHE_MAX_MB", "CacheInfo", "CompileError", "cache_dir", "cache_info", "cache_max_bytes",
+           "compile_nlpsols", "compiled_or_none", "find_compiler", "prune_cache"]
 
 #: the functions ``nlpsol`` loads from a compiled library (CasADi's ``generate_dependencies`` set)
 _NLP_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
@@ -38,6 +47,10 @@ _NLP_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_
 DEFAULT_FLAGS: tuple[str, ...] = ("-O1",)
 #: bump when the generated library's layout changes (invalidates the cache)
 _FORMAT = "dhm_posture-nlp-1"
+#: default size limit of the cache [MB] (``$DHM_POSTURE_CACHE_MAX_MB`` overrides it)
+DEFAULT_CACHE_MAX_MB = 2000
+#: libraries (and build folders) used this recently [s] are never deleted by pruning
+PRUNE_MIN_AGE_S = 3600.0
 
 
 class CompileError(DhmPostureError, RuntimeError):
@@ -115,10 +128,143 @@ def compile_nlpsols(solvers: dict[str, ca.Function], options: dict[str, dict[str
     for name, solver in solvers.items():
         lib = folder / f"{name}_{_key(solver, cmd)}.so"
         libs[name] = lib
-        if not lib.exists():
+        if lib.exists():
+            _mark_used(lib)
+        else:
             todo[name] = (lib, solver)
     _build(todo, cmd, folder)
+    if todo:
+        _prune_after_build(folder)
     return {name: ca.nlpsol(f"{name}_compiled", "ipopt", str(libs[name]), options[name]) for name in solvers}
+
+
+def _mark_used(lib: Path) -> None:
+    """Record a use of ``lib`` in its access time (pruning deletes the least recently used first);
+    the modification time stays the build time."""
+    try:
+        st = lib.stat()
+        os.utime(lib, ns=(time.time_ns(), st.st_mtime_ns))
+    except OSError:   # a read-only cache: nothing to record
+        pass
+
+
+def _last_use(st: os.stat_result) -> float:
+    return max(st.st_atime, st.st_mtime)
+
+
+@dataclass
+class CacheInfo:
+    """What the compiled-NLP cache holds (and what :func:`prune_cache` removed).
+
+    Attributes:
+        folder: the cache folder.
+        n_libraries: compiled libraries kept.
+        total_bytes: their size [bytes].
+        removed: names of the libraries (and stale build folders) deleted.
+        freed_bytes: size of what was deleted [bytes].
+    """
+
+    folder: Path
+    n_libraries: int = 0
+    total_bytes: int = 0
+    removed: list[str] = field(default_factory=list)
+    freed_bytes: int = 0
+
+
+def cache_max_bytes() -> int:
+    """The size limit [bytes] from ``$DHM_POSTURE_CACHE_MAX_MB`` (default :data:`DEFAULT_CACHE_MAX_MB`;
+    ``0`` keeps only the libraries used in the last :data:`PRUNE_MIN_AGE_S` seconds).
+
+    Raises:
+        DhmPostureError: the variable is not a number >= 0.
+    """
+    text = os.environ.get("DHM_POSTURE_CACHE_MAX_MB", "").strip()
+    if not text:
+        return DEFAULT_CACHE_MAX_MB * 1_000_000
+    try:
+        mb = float(text)
+    except ValueError:
+        mb = -1.0
+    if not mb >= 0:
+        raise DhmPostureError(f"DHM_POSTURE_CACHE_MAX_MB={text!r}: give the cache's size limit in MB "
+                              "(a number >= 0)")
+    return int(mb * 1_000_000)
+
+
+def _libraries(folder: Path) -> list[tuple[Path, os.stat_result]]:
+    out = []
+    for lib in folder.glob("*.so"):
+        try:
+            out.append((lib, lib.stat()))
+        except OSError:   # deleted meanwhile by another process
+            continue
+    return out
+
+
+def cache_info(folder: Path | None = None) -> CacheInfo:
+    """Number and size of the compiled libraries in ``folder`` (default :func:`cache_dir`)."""
+    folder = folder or cache_dir()
+    libs = _libraries(folder) if folder.is_dir() else []
+    return CacheInfo(folder, len(libs), sum(st.st_size for _, st in libs))
+
+
+def prune_cache(max_bytes: int | None, *, folder: Path | None = None, min_age_s: float = PRUNE_MIN_AGE_S,
+                now: float | None = None) -> CacheInfo:
+    """Delete the least recently used compiled libraries until the cache holds at most ``max_bytes``.
+
+    Libraries used or built in the last ``min_age_s`` seconds are kept whatever the size (a process may
+    be loading them); build folders left by a killed build older than that are deleted too.
+
+    Args:
+        max_bytes: size limit [bytes]; None: no limit (only stale build folders are deleted).
+        folder: the cache folder (default :func:`cache_dir`).
+        min_age_s: protection of recently used libraries [s].
+        now: the current time [s since the epoch] (default: the clock; for tests).
+
+    Returns:
+        What the cache holds afterwards and what was removed.
+    """
+    if max_bytes is not None and max_bytes < 0:
+        raise ValueError(f"max_bytes={max_bytes!r} must be >= 0 (or None for no limit)")
+    folder = folder or cache_dir()
+    info = CacheInfo(folder)
+    if not folder.is_dir():
+        return info
+    now = time.time() if now is None else now
+    for d in folder.glob(".build_*"):
+        try:
+            if d.is_dir() and now - d.stat().st_mtime > min_age_s:
+                shutil.rmtree(d, ignore_errors=True)
+                info.removed.append(d.name)
+        except OSError:
+            continue
+    libs = sorted(_libraries(folder), key=lambda ls: _last_use(ls[1]))   # least recently used first
+    total = sum(st.st_size for _, st in libs)
+    kept = []
+    for lib, st in libs:
+        if max_bytes is not None and total > max_bytes and now - _last_use(st) > min_age_s:
+            try:
+                lib.unlink()
+            except FileNotFoundError:   # another process pruned it
+                pass
+            except OSError:
+                kept.append((lib, st))
+                continue
+            total -= st.st_size
+            info.removed.append(lib.name)
+            info.freed_bytes += st.st_size
+        else:
+            kept.append((lib, st))
+    info.n_libraries, info.total_bytes = len(kept), sum(st.st_size for _, st in kept)
+    return info
+
+
+def _prune_after_build(folder: Path) -> None:
+    """Keep the cache under its limit after a build (a bad limit or a failure only warns)."""
+    try:
+        prune_cache(cache_max_bytes(), folder=folder)
+    except (DhmPostureError, OSError) as exc:
+        warnings.warn(f"compiled-NLP cache not pruned: {exc}", RuntimeWarning, stacklevel=4)
 
 
 def _build(todo: dict[str, tuple[Path, ca.Function]], cmd: list[str], folder: Path) -> None:
