@@ -202,7 +202,11 @@ def test_command_is_interactive_quickly(solved, browser, tmp_path):
     assert "viewer on http://127.0.0.1:" in out
 
 
-def test_ctrl_c_stops_the_command_cleanly(solved, tmp_path):
+@pytest.mark.parametrize("delay_s", [0.0, 0.15, 0.3, 0.6])
+def test_ctrl_c_stops_the_command_cleanly(solved, tmp_path, delay_s):
+    """Ctrl-C right after the announcement, and while the solver stack is still being imported (a
+    KeyboardInterrupt there was swallowed by trimesh's optional imports and the viewer kept
+    running, or it broke the half-done imports): the command stops, exit status 0, no traceback."""
     import signal
 
     _, folder = solved
@@ -217,6 +221,7 @@ def test_ctrl_c_stops_the_command_cleanly(solved, tmp_path):
         end = time.monotonic() + 30
         while b"viewer on" not in line and time.monotonic() < end:
             line = proc.stdout.readline()
+        time.sleep(delay_s)
         proc.send_signal(signal.SIGINT)
         out = line.decode() + proc.communicate(timeout=15)[0].decode()
     finally:

@@ -14,10 +14,13 @@ scene, the table and the what-if controls follow while the browser loads viser's
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 NAME = "view"
 HELP = "inspect alternative postures of a scenario or a results folder in the browser"
@@ -38,7 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) -> int:
-    from dhm_posture.viewer._server import ViewerError, open_server, read_preview
+    from dhm_posture.viewer._server import ViewerError, read_preview
 
     src: Path = args.source
     if src.is_dir():
@@ -51,23 +54,74 @@ def run(args: argparse.Namespace, *, stop_event: threading.Event | None = None) 
     else:
         raise ViewerError(f"{src} is neither a scenario file nor a results folder")
     env_map = bool(getattr(args, "environment_map", False))
+    with _CtrlC() as ctrl_c:
+        return _serve(args, preview, env_map, stop_event, ctrl_c)
+
+
+class _CtrlC:
+    """Ctrl-C (SIGINT) that never interrupts an import.
+
+    While the solver stack is imported and the results are loaded (:meth:`defer`), a Ctrl-C is only
+    remembered: some libraries import their optional dependencies under ``except BaseException``
+    (trimesh does), so a KeyboardInterrupt raised there is swallowed, or leaves half-imported
+    modules that fail later. The viewer then stops as soon as the loading is over. Elsewhere a
+    Ctrl-C raises KeyboardInterrupt as usual. Off the main thread (tests) Python's handler stays.
+    """
+
+    def __init__(self) -> None:
+        self.pressed = threading.Event()
+        self._deferring = False
+        self._old: Any = None
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        self.pressed.set()
+        if not self._deferring:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def defer(self) -> Iterator[None]:
+        """Context: Ctrl-C only remembered inside."""
+        self._deferring = True
+        try:
+            yield
+        finally:
+            self._deferring = False
+
+    def __enter__(self) -> Self:
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+
+
+def _serve(args: argparse.Namespace, preview: Any, env_map: bool, stop_event: threading.Event | None,
+           ctrl_c: _CtrlC) -> int:
+    from dhm_posture.viewer._server import open_server
+
     server = loaded = None
     if preview is not None:   # quick start: serve and list the alternatives first, then load
         server = open_server(args.port, args.host, environment_map=env_map)
         preview.show(server)
     else:
-        loaded = _build(args, None, None, env_map)   # errors (bad folder, bad scenario) before serving
+        with ctrl_c.defer():
+            loaded = _build(args, None, None, env_map)   # errors (bad folder, bad scenario) before serving
     viewer = None
     try:   # the announcement inside: a Ctrl-C right after it still stops cleanly
         if server is not None:
             print(f"viewer on http://{args.host}:{int(server.get_port())} (Ctrl-C to stop)", flush=True)
-            viewer = _build(args, server, preview, env_map)
+            with ctrl_c.defer():
+                viewer = _build(args, server, preview, env_map)
         else:
             viewer = loaded
             viewer.start(args.port, host=args.host)
             print(f"viewer on http://{args.host}:{viewer.port} (Ctrl-C to stop)", flush=True)
-        while stop_event is None or not stop_event.is_set():
+        while (stop_event is None or not stop_event.is_set()) and not ctrl_c.pressed.is_set():
             time.sleep(0.2)
+        if ctrl_c.pressed.is_set():   # pressed while loading
+            raise KeyboardInterrupt
     except KeyboardInterrupt:
         print("stopping the viewer", flush=True)
     finally:
