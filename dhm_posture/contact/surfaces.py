@@ -7,8 +7,9 @@ The rotation phi of the paper's site about the normal is left free: only positio
 are constrained for support contacts, which is the same as optimising phi without bounds.
 
 Surface geometry enters the optimisation problems as *parameters*, so a surface can be moved or
-resized without rebuilding a problem; only its kind and (for polygons) its number of edges are
-part of the problem structure.
+resized without rebuilding a problem. :class:`SupportForm` says what of a surface is part of the
+problem structure: its kind and (for polygons) its number of edges, or (the general form) only the
+class of its edge count, a plane and a cylinder then sharing one structure.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 from dhm_posture.errors import DhmPostureError
 from dhm_posture.frames import cross
 
-__all__ = ["Cylinder", "PlanarRegion", "Surface", "SurfaceError"]
+__all__ = ["EDGE_CLASS", "Cylinder", "PlanarRegion", "Surface", "SupportForm", "SurfaceError"]
 
 
 class SurfaceError(DhmPostureError, ValueError):
@@ -281,3 +282,73 @@ class Cylinder:
 
 
 Surface = PlanarRegion | Cylinder
+
+#: the general support form pads a polygon's edge count up to a multiple of this (a cylinder has
+#: the smallest class): rectangles and triangles share one structure with cylinders, 5-8 edges the next
+EDGE_CLASS = 4
+
+
+@dataclass(frozen=True)
+class SupportForm:
+    """How a support surface enters a problem structure: its symbolic frame and geometry vector.
+
+    ``kind`` ``"plane"`` / ``"cylinder"``: that kind's own frame and geometry (an ``n_edges`` polygon).
+    ``"general"``: one frame for both kinds, the kind selected by the geometry's first number k
+    (0: plane, 1: cylinder). The origin and rotation are ``(1 - k) plane + k cylinder``: for finite
+    geometry the same values, to the bit, as the kind's own frame (the other kind's block is zeros).
+    The polygon's half-planes are padded to ``n_edges`` rows ``0 u + 0 v - 1 <= 0``, never active; a
+    cylinder's are all such rows and its (s, psi) ranges stay variable bounds.
+    """
+
+    kind: Literal["plane", "cylinder", "general"]
+    n_edges: int
+
+    @classmethod
+    def of(cls, surface: Surface, *, general: bool) -> SupportForm:
+        """The general form (polygon edges padded to :data:`EDGE_CLASS` multiples) or the kind's own."""
+        n = int(surface.polygon.shape[0]) if isinstance(surface, PlanarRegion) else 0
+        if general:
+            return cls("general", EDGE_CLASS * max(1, math.ceil(n / EDGE_CLASS)))
+        return cls(surface.kind, n)
+
+    @property
+    def key(self) -> tuple[str, int]:
+        """The part of a problem's structure key (kind and edge count)."""
+        return (self.kind, self.n_edges)
+
+    def n_geometry(self) -> int:
+        """Length of :meth:`vector`: kind flag, plane block (9 + 3 n_edges), cylinder block (10)."""
+        if self.kind != "general":
+            return 9 + 3 * self.n_edges if self.kind == "plane" else 10
+        return 1 + 9 + 3 * self.n_edges + 10
+
+    def vector(self, surface: Surface) -> np.ndarray:
+        """The geometry parameters of ``surface`` in this form."""
+        if self.kind != "general":
+            if surface.structure_key() != self.key:
+                raise SurfaceError(f"surface {surface.name!r} is not of the form {self.key}")
+            return surface.geometry_vector()
+        n = self.n_edges
+        plane, cyl = np.zeros(9 + 3 * n), np.zeros(10)
+        plane[9 + 2 * n:] = 1.0   # padding rows: 0 <= 1
+        if isinstance(surface, PlanarRegion):
+            m = surface.polygon.shape[0]
+            if m > n:
+                raise SurfaceError(f"surface {surface.name!r}: {m} edges, the form has {n}")
+            A, b = surface.halfplanes()
+            plane[0:9] = np.concatenate([surface.origin, surface.x_axis, surface.normal])
+            plane[9: 9 + 2 * m] = A.ravel()
+            plane[9 + 2 * n: 9 + 2 * n + m] = b
+            return np.concatenate([[0.0], plane, cyl])
+        return np.concatenate([[1.0], plane, surface.geometry_vector()])
+
+    def symbolic_frame(self, geom: ca.SX, params: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Target origin, rotation (columns x, y, z = normal) and region rows ``<= 0``."""
+        if self.kind == "plane":
+            return PlanarRegion.symbolic_frame(geom, params, self.n_edges)
+        if self.kind == "cylinder":
+            return Cylinder.symbolic_frame(geom, params)
+        n, k = self.n_edges, geom[0]
+        o_p, R_p, region = PlanarRegion.symbolic_frame(geom[1: 10 + 3 * n], params, n)
+        o_c, R_c, _ = Cylinder.symbolic_frame(geom[10 + 3 * n: 20 + 3 * n], params)
+        return (1 - k) * o_p + k * o_c, (1 - k) * R_p + k * R_c, region

@@ -1,8 +1,10 @@
 """Assembly of the three optimisation stages (Selvan & Sen 2023, sec. 2.5) as CasADi NLPs.
 
 One :class:`PostureProblem` is built per *structure* — manikin, stance kind, task end-effector and
-which target axes are constrained, the list of (support site, surface kind, edge count, area
-contact), the force model and backend. Everything numeric (root pose, target, task force, surface
+which target axes are constrained, the list of (support site, surface form, area contact) — a
+point contact's surface in the general form that plane and cylinder share (edges padded to a class,
+:class:`~dhm_posture.contact.surfaces.SupportForm`), an area contact's by kind and edge count — the
+force model and backend. Everything numeric (root pose, target, task force, surface
 geometry, friction, lambda_max, weights) is a parameter, so a problem is re-solved for new numbers
 without being rebuilt.
 
@@ -62,6 +64,7 @@ from dhm_posture.solve.terms import (
     seat_root,
     stability_term,
     standing_root,
+    support_form,
     support_term,
     task_term,
 )
@@ -99,7 +102,7 @@ def structure_key(model: HumanModel, stance: Stance, task: Task | None, supports
     callers' convenience only.
     """
     t = None if task is None else (task.end_effector, task.target.z_axis is not None, task.target.x_axis is not None)
-    s = tuple((c.site, c.surface.structure_key(), bool(c.area_contact)) for c in supports)
+    s = tuple((c.site, support_form(c).key, bool(c.area_contact)) for c in supports)
     seat = stance.seat.structure_key() if stance.seat is not None else None
     return (stance.kind, seat, stance.both_feet, stance.root_foot, t, s, options.force_model,
             options.backend, options.max_iter, options.verbose, options.jit, options.keep_out_slots)
@@ -135,7 +138,7 @@ def build_layouts(model: HumanModel, stance: Stance, task: Task | None, supports
         P.add("t_x", 9)
         P.add("t_wrench", 6)
     for i, c in enumerate(supports):
-        P.add(f"geom{i}", c.surface.n_geometry())
+        P.add(f"geom{i}", support_form(c).n_geometry())
         P.add(f"mu{i}", 1)
     if stance.seat is not None:
         P.add("seat_geom", stance.seat.n_geometry())

@@ -25,7 +25,7 @@ from dhm_posture.errors import PostureError
 from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.compiled import (CompileError, FunctionBuild, background_enabled, compile_functions,
                                         start_background_functions)
-from dhm_posture.solve.inputs import initial_point, stage_params, variable_bounds
+from dhm_posture.solve.inputs import all_supports, initial_point, stage_params, variable_bounds
 from dhm_posture.solve.problem import PostureProblem, StageSolution
 from dhm_posture.solve.result import PostureResult
 from dhm_posture.solve.sqp import SqpOptions, SqpSolver
@@ -235,7 +235,8 @@ def result_point(model: HumanModel, start: WarmStart, result: PostureResult) -> 
     """
     prob = start.problem
     q = np.array([result.joint_angles[n] for n in model.dof_names])
-    supports = tuple(prob.supports)
+    # the start's own supports: a problem is shared by contact sets of one structure (plane and cylinder)
+    supports = start.inputs[0] if start.inputs is not None else all_supports(model, start.stance, start.supports)
     x = initial_point(model, prob, start.stance, supports, q)
     bw = model.total_mass * 9.81
     for i, (c, cr) in enumerate(zip(supports, result.contacts, strict=True)):

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from dhm_posture.contact.forces import force_in_contact_frame, friction_constraints
-from dhm_posture.contact.surfaces import PlanarRegion
+from dhm_posture.contact.surfaces import PlanarRegion, SupportForm
 from dhm_posture.model.comfort import ComfortData
 from dhm_posture.model.functions import ManikinFunctions
 from dhm_posture.model.human import HumanModel
@@ -33,7 +33,7 @@ from dhm_posture.stability import sole_corners_local
 
 __all__ = ["GROUPS", "N_STAB", "STAGES", "STAGE_GROUPS", "WEIGHT_NAMES", "Row", "Symbols", "Term",
            "comfort_term", "effort_term", "feet_term", "keep_out_term", "standing_root", "posture_term", "seat_root", "stability_term",
-           "support_term", "task_term"]
+           "support_form", "support_term", "task_term"]
 
 STAGES = ("ik", "stability", "effort")
 #: constraint groups, in the order their rows are stacked
@@ -258,14 +258,20 @@ def sole_radius(model: HumanModel, side: str) -> float:
     return (2.0 / 3.0) * math.sqrt((sl[1, 0] - sl[0, 0]) * (sl[2, 1] - sl[1, 1]) / math.pi)
 
 
+def support_form(c: SupportContact) -> SupportForm:
+    """How support ``c``'s surface enters the structure: point contacts (hands) in the general form,
+    so that a plane and a cylinder support share one problem; area contacts (soles, the stance's
+    floor) in their kind's own form."""
+    return SupportForm.of(c.surface, general=not c.area_contact)
+
+
 def support_term(s: Symbols, i: int, c: SupportContact, force_model: str) -> SupportTerm:
     """Site ``c.site`` on its surface (site z against the normal), its reaction in the friction cone."""
     term = Term()
     x, p, X, P = s.x, s.p, s.X, s.P
     w1, w2 = s.w("w1"), s.w("w2")
     So, SR = s.site(c.site)
-    n_edges = c.surface.polygon.shape[0] if isinstance(c.surface, PlanarRegion) else 0
-    o_t, R_t, region = type(c.surface).symbolic_frame(p[P[f"geom{i}"]], x[X[f"p{i}"]], n_edges)
+    o_t, R_t, region = support_form(c).symbolic_frame(p[P[f"geom{i}"]], x[X[f"p{i}"]])
     term.add("ik", w1 * ca.sumsqr(So - o_t) + w2 * ca.sumsqr(SR[:, 2] + R_t[:, 2]))
     term.residuals.append(ca.vertcat(ca.sqrt(w1) * (So - o_t), ca.sqrt(w2) * (SR[:, 2] + R_t[:, 2])))
     term.row("kin_eq", So - o_t, 0.0, 0.0)
