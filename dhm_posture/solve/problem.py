@@ -222,6 +222,8 @@ class PostureProblem:
         self.task_site = task.end_effector if task is not None else None
         if task is not None:
             model.site(task.end_effector)
+        #: the supports of the first build: only their structure holds for every solve of this problem
+        #: (a plane and a cylinder hand share one); a solve's own are in its stage inputs
         self.supports = supports
         for c in supports:
             model.site(c.site)
