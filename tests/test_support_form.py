@@ -11,7 +11,7 @@ import pytest
 from dhm_posture import HumanModel
 from dhm_posture.contact import Cylinder, PlanarRegion
 from dhm_posture.contact.surfaces import EDGE_CLASS, SupportForm, SurfaceError
-from dhm_posture.solve import PosturePredictor, SupportContact, Target, Task
+from dhm_posture.solve import PosturePredictor, SolverOptions, SupportContact, Target, Task
 from dhm_posture.solve.resolve import ResolveSpec
 
 BAR = Cylinder("bar", [0.45, -0.2, 1.0], [0.45, 0.6, 1.0], 0.02, mu=0.6)
@@ -21,6 +21,7 @@ HEXAGON = PlanarRegion("hex", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0],
 TRIANGLE = PlanarRegion("tri", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], [[-0.3, -0.3], [0.3, -0.3], [0.0, 0.3]])
 PUSH_BAR = Task("r_palm", Target([0.7, -0.3, 1.0], z_axis=[1, 0, 0]), force=[40, 0, 0])
 PUSH_TABLE = Task("r_palm", Target([0.65, -0.25, 1.1], z_axis=[1, 0, 0]), force=[50, 0, 0])
+GENERAL = SolverOptions(general_supports=True)
 
 
 def _frame(form: SupportForm, surface: PlanarRegion | Cylinder, params: np.ndarray) -> list[np.ndarray]:
@@ -61,10 +62,10 @@ def test_general_frame_is_the_kinds_frame_to_the_bit(surface: PlanarRegion | Cyl
 @pytest.fixture(scope="module")
 def shared(male: HumanModel) -> tuple[PosturePredictor, dict]:
     pr = PosturePredictor(male)
-    out = {"bar": pr.predict(PUSH_BAR, supports=[SupportContact("l_palm", BAR)])}
+    out = {"bar": pr.predict(PUSH_BAR, supports=[SupportContact("l_palm", BAR)], options=GENERAL)}
     n = len(pr.problems)
-    out["table"] = pr.predict(PUSH_BAR, supports=[SupportContact("l_palm", TABLE)])
-    out["table_push"] = pr.predict(PUSH_TABLE, supports=[SupportContact("l_palm", TABLE)])
+    out["table"] = pr.predict(PUSH_BAR, supports=[SupportContact("l_palm", TABLE)], options=GENERAL)
+    out["table_push"] = pr.predict(PUSH_TABLE, supports=[SupportContact("l_palm", TABLE)], options=GENERAL)
     out["added"] = len(pr.problems) - n
     return pr, out
 
@@ -93,12 +94,9 @@ def test_shared_problem_contacts_lie_on_their_own_surfaces(shared: tuple[Posture
         assert c.normal_force > 1.0
 
 
-def test_shared_problem_gives_the_per_kind_optimum(male: HumanModel, shared: tuple[PosturePredictor, dict],
-                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    """The old path (every support in its kind's own form) finds the same optima."""
+def test_shared_problem_gives_the_per_kind_optimum(male: HumanModel, shared: tuple[PosturePredictor, dict]) -> None:
+    """The default path (every support in its kind's own form, as before) finds the same optima."""
     _, out = shared
-    own = SupportForm.of
-    monkeypatch.setattr(SupportForm, "of", classmethod(lambda cls, s, *, general: own(s, general=False)))
     old = PosturePredictor(male)
     for name, task, surface in (("bar", PUSH_BAR, BAR), ("table_push", PUSH_TABLE, TABLE)):
         r = old.predict(task, supports=[SupportContact("l_palm", surface)])
@@ -113,7 +111,8 @@ def test_start_from_a_result_uses_its_own_surface(shared: tuple[PosturePredictor
     plane's frame (the problem's own supports are those of its first build)."""
     pr, out = shared
     r = out["table_push"]
-    start = pr.start_from(r, ResolveSpec(supports=(SupportContact("l_palm", TABLE),)))
+    start = pr.start_from(r, ResolveSpec(supports=(SupportContact("l_palm", TABLE),), options=GENERAL))
+    assert start.problem is pr.problems[-1]
     kept = pr.warm_start_of(r)
     X = start.problem.X
     i = len(r.contacts) - 1   # the hand: after the stance's floor sole

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from dhm_posture.contact.surfaces import PlanarRegion
+from dhm_posture.contact.surfaces import PlanarRegion, SupportForm
 from dhm_posture.environment.collision import CollisionChecker
 from dhm_posture.environment.extraction import extract_features
 from dhm_posture.environment.features import FeatureSet
@@ -411,6 +411,8 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
 
     # ---- solve every contact set
     t = time.perf_counter()
+    if _forms_shared(sets):
+        solver.options = replace(solver.options, general_supports=True)
     for k, (cs, (r, d)) in enumerate(zip(sets, _solve_sets(solver, sets, _q(model, r0), workers, progress),
                                          strict=True)):
         out.alternatives.append(Alternative(f"p{k + 1}", [f"{c.site}@{c.contact.surface.name}" for c in cs.candidates],
@@ -425,6 +427,17 @@ def find_postures(model: HumanModel, task: Task, environment: Environment, *, st
                       + (f"none of the {len(sets)} contact sets gives a feasible posture ({reasons})" if sets
                          else "no support feature within reach can supply the counter-moment"))
     return out
+
+
+def _forms_shared(sets: list[ContactSet]) -> bool:
+    """Whether the general support form gives the contact sets fewer problem structures: a site
+    on surfaces of different forms (a hand on a plane in one set, on a cylinder in another)."""
+    own: dict[str, set[tuple[str, int]]] = {}
+    general: dict[str, set[tuple[str, int]]] = {}
+    for c in (c for cs in sets for c in cs.supports if not c.area_contact):
+        own.setdefault(c.site, set()).add(SupportForm.of(c.surface, general=False).key)
+        general.setdefault(c.site, set()).add(SupportForm.of(c.surface, general=True).key)
+    return any(len(own[s]) > len(general[s]) for s in own)
 
 
 def _solve_sets(solver: _Solver, sets: list[ContactSet], q0: np.ndarray, workers: int,

@@ -23,7 +23,6 @@ from dhm_posture.model.statics import GRAVITY
 from dhm_posture.solve.objective import objective_parameters
 from dhm_posture.solve.problem import Layout, PostureProblem
 from dhm_posture.solve.task import KeepOut, SolverOptions, Stance, SupportContact, Task, TaskDefinitionError, seat_axes
-from dhm_posture.solve.terms import support_form
 from dhm_posture.stability import sole_corners_local
 
 __all__ = [
@@ -266,7 +265,7 @@ def stage_params(model: HumanModel, prob: PostureProblem, stance: Stance, task: 
     if task is not None:
         _task_params(p, P, task)
     for i, c in enumerate(supports):
-        p[P[f"geom{i}"]] = support_form(c).vector(c.surface)
+        p[P[f"geom{i}"]] = prob.forms[i].vector(c.surface)
         p[P[f"mu{i}"]] = friction_scale * c.friction
     for j, row in enumerate(_keep_out_rows(model, prob, keep_out)):
         p[P[f"ko{j}"]] = row

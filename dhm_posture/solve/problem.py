@@ -1,10 +1,10 @@
 """Assembly of the three optimisation stages (Selvan & Sen 2023, sec. 2.5) as CasADi NLPs.
 
 One :class:`PostureProblem` is built per *structure* — manikin, stance kind, task end-effector and
-which target axes are constrained, the list of (support site, surface form, area contact) — a
-point contact's surface in the general form that plane and cylinder share (edges padded to a class,
-:class:`~dhm_posture.contact.surfaces.SupportForm`), an area contact's by kind and edge count — the
-force model and backend. Everything numeric (root pose, target, task force, surface
+which target axes are constrained, the list of (support site, surface form, area contact) — the
+surface's kind and edge count, or with ``SolverOptions.general_supports`` a point contact's surface
+in the general form that plane and cylinder share (edges padded to a class,
+:class:`~dhm_posture.contact.surfaces.SupportForm`) — the force model and backend. Everything numeric (root pose, target, task force, surface
 geometry, friction, lambda_max, weights) is a parameter, so a problem is re-solved for new numbers
 without being rebuilt.
 
@@ -102,7 +102,8 @@ def structure_key(model: HumanModel, stance: Stance, task: Task | None, supports
     callers' convenience only.
     """
     t = None if task is None else (task.end_effector, task.target.z_axis is not None, task.target.x_axis is not None)
-    s = tuple((c.site, support_form(c).key, bool(c.area_contact)) for c in supports)
+    general = options.general_supports
+    s = tuple((c.site, support_form(c, general=general).key, bool(c.area_contact)) for c in supports)
     seat = stance.seat.structure_key() if stance.seat is not None else None
     return (stance.kind, seat, stance.both_feet, stance.root_foot, t, s, options.force_model,
             options.backend, options.max_iter, options.verbose, options.jit, options.keep_out_slots)
@@ -138,7 +139,7 @@ def build_layouts(model: HumanModel, stance: Stance, task: Task | None, supports
         P.add("t_x", 9)
         P.add("t_wrench", 6)
     for i, c in enumerate(supports):
-        P.add(f"geom{i}", support_form(c).n_geometry())
+        P.add(f"geom{i}", support_form(c, general=options.general_supports).n_geometry())
         P.add(f"mu{i}", 1)
     if stance.seat is not None:
         P.add("seat_geom", stance.seat.n_geometry())
@@ -225,6 +226,8 @@ class PostureProblem:
         #: the supports of the first build: only their structure holds for every solve of this problem
         #: (a plane and a cylinder hand share one); a solve's own are in its stage inputs
         self.supports = supports
+        #: how each support's surface enters the structure (the parameter vectors follow it)
+        self.forms = tuple(support_form(c, general=options.general_supports) for c in supports)
         for c in supports:
             model.site(c.site)
         self.seated = stance.seated
@@ -263,7 +266,8 @@ class PostureProblem:
             terms.append(feet_term(s, self.root_side, self.other_side, has_target=self.task_site is not None))
         if self.task_site is not None:
             terms.append(task_term(s, self.task_site, use_z=self.task_z, use_x=self.task_x))
-        sup = [support_term(s, i, c, self.force_model) for i, c in enumerate(self.supports)]
+        sup = [support_term(s, i, c, f, self.force_model)
+               for i, (c, f) in enumerate(zip(self.supports, self.forms, strict=True))]
         terms += [st.term for st in sup]
         aux = None
         if self.both_feet:

@@ -422,6 +422,11 @@ class SolverOptions:
             a working compiler the solvers run uncompiled, with a ``RuntimeWarning``).
             ``False``: never compiled.
         verbose: print the solver's iteration log.
+        general_supports: point-contact supports (hands) in one general form for planes and
+            cylinders (:class:`~dhm_posture.contact.surfaces.SupportForm`; polygons padded to a
+            multiple of 4 edges): contact sets that differ only in a hand's surface kind then share
+            one problem structure, each solve taking ~7 % longer. ``find_postures`` turns it on
+            when its contact sets mix surface forms at a site.
     """
 
     backend: Literal["ipopt", "sqp"] = "ipopt"
@@ -437,6 +442,7 @@ class SolverOptions:
     keep_out_slots: int = 0
     jit: bool | Literal["auto"] = "auto"
     verbose: bool = False
+    general_supports: bool = False
 
     def __post_init__(self) -> None:
         if self.backend not in ("ipopt", "sqp"):

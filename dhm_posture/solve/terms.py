@@ -258,20 +258,21 @@ def sole_radius(model: HumanModel, side: str) -> float:
     return (2.0 / 3.0) * math.sqrt((sl[1, 0] - sl[0, 0]) * (sl[2, 1] - sl[1, 1]) / math.pi)
 
 
-def support_form(c: SupportContact) -> SupportForm:
-    """How support ``c``'s surface enters the structure: point contacts (hands) in the general form,
-    so that a plane and a cylinder support share one problem; area contacts (soles, the stance's
-    floor) in their kind's own form."""
-    return SupportForm.of(c.surface, general=not c.area_contact)
+def support_form(c: SupportContact, *, general: bool) -> SupportForm:
+    """How support ``c``'s surface enters the structure: with ``general``
+    (``SolverOptions.general_supports``) a point contact (hand) in the general form, so that a plane
+    and a cylinder support share one problem; otherwise, and for area contacts (soles, the stance's
+    floor), in the kind's own form."""
+    return SupportForm.of(c.surface, general=general and not c.area_contact)
 
 
-def support_term(s: Symbols, i: int, c: SupportContact, force_model: str) -> SupportTerm:
-    """Site ``c.site`` on its surface (site z against the normal), its reaction in the friction cone."""
+def support_term(s: Symbols, i: int, c: SupportContact, form: SupportForm, force_model: str) -> SupportTerm:
+    """Site ``c.site`` on its surface in ``form`` (site z against the normal), its reaction in the friction cone."""
     term = Term()
     x, p, X, P = s.x, s.p, s.X, s.P
     w1, w2 = s.w("w1"), s.w("w2")
     So, SR = s.site(c.site)
-    o_t, R_t, region = support_form(c).symbolic_frame(p[P[f"geom{i}"]], x[X[f"p{i}"]])
+    o_t, R_t, region = form.symbolic_frame(p[P[f"geom{i}"]], x[X[f"p{i}"]])
     term.add("ik", w1 * ca.sumsqr(So - o_t) + w2 * ca.sumsqr(SR[:, 2] + R_t[:, 2]))
     term.residuals.append(ca.vertcat(ca.sqrt(w1) * (So - o_t), ca.sqrt(w2) * (SR[:, 2] + R_t[:, 2])))
     term.row("kin_eq", So - o_t, 0.0, 0.0)
