@@ -15,6 +15,7 @@ from dhm_posture.environment.meshes import Environment
 from dhm_posture.environment.selection import monitored_joints
 from dhm_posture.scenario import load_scenario
 from dhm_posture.solve import Target, Task
+from dhm_posture.solve.pipeline import predictor_for
 
 ENV = Path(__file__).resolve().parents[1] / "environments"
 
@@ -102,6 +103,10 @@ def test_d_box_with_bar(scenario_runs):
     c = next(c for c in bar[0].result.contacts if "cylinder" in c.surface)
     assert c.normal_force > 1.0 and c.friction_angle_deg <= np.degrees(np.arctan(c.mu)) + 1e-6
     _no_penetration(b, ps)
+    # a hand on the bar in some sets, on a bar post in others: the hands in the general support form,
+    # one structure per set of hand sites and keep-out slot count (3 x 2; 12 with one per surface kind)
+    general = [p for p in predictor_for(b.model).problems if any(f.kind == "general" for f in p.forms)]
+    assert len(general) == 6
 
 
 def test_unstable_reach_without_surfaces_is_no_feasible_posture(male):
