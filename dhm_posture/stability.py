@@ -171,7 +171,9 @@ def contact_wrench_margin(patches: Sequence[ContactPatch], required_wrench: np.n
     The optimal bases (6 of the columns of ``[G, G 1]`` after ``lambda = mu + t``) of the last LPs with
     as many generators are tried first: if one is still optimal (its basic solution feasible, its
     reduced costs of the right sign) its vertex is the LP's solution, found with one 6 x 6 solve
-    (~30 us) instead of HiGHS (~3-5 ms; 1 cm apart, the basis rarely changes). Else HiGHS solves it.
+    (~30 us) instead of HiGHS (~3-5 ms; 1 cm apart, the basis rarely changes). If none is, but one
+    is primal or dual feasible, a few simplex pivots from it (:func:`_pivot_to_optimum`, 6 x 6
+    solves) usually reach the optimal vertex. Else HiGHS solves it.
 
     Args:
         patches: the contacts.
@@ -182,10 +184,17 @@ def contact_wrench_margin(patches: Sequence[ContactPatch], required_wrench: np.n
     G = wrench_generators(patches)
     w = np.asarray(required_wrench, float)
     n = G.shape[1]
+    start = None
     for basis in reversed(_BASES.get(n, ())):
-        t = _margin_on_basis(G, w, body_weight, basis)
+        t, feasible = _basis_state(G, w, body_weight, basis)
         if t is not None:
             return t / body_weight
+        start = start or (basis if feasible else None)
+    if start is not None:
+        found = _pivot_to_optimum(G, w, body_weight, start)
+        if found is not None:
+            _keep_basis(n, found[0])
+            return found[1] / body_weight
     c = np.zeros(n + 1)
     c[-1] = -1.0  # maximise t
     A_eq = np.hstack([G, np.zeros((6, 1))])
@@ -200,26 +209,117 @@ def contact_wrench_margin(patches: Sequence[ContactPatch], required_wrench: np.n
     order = np.lexsort((np.abs(res.ineqlin.marginals), ~pos))
     basis = tuple(int(j) for j in order[:5])
     if _margin_on_basis(G, w, body_weight, basis) is not None:
-        _BASES[n] = (*_BASES.get(n, ())[-(BASES_KEPT - 1):], basis)
+        _keep_basis(n, basis)
     return float(res.x[-1] / body_weight)
+
+
+def _keep_basis(n: int, basis: tuple[int, ...]) -> None:
+    """Keep ``basis`` as the newest optimal basis of the LPs with ``n`` generator columns."""
+    kept = tuple(b for b in _BASES.get(n, ()) if b != basis)
+    _BASES[n] = (*kept[-(BASES_KEPT - 1):], basis)
+
+
+#: at most this many simplex pivots from a kept basis before HiGHS solves the margin LP
+MAX_PIVOTS = 24
+
+
+def _basis_state(G: np.ndarray, w: np.ndarray, body_weight: float,
+                 basis: tuple[int, ...]) -> tuple[float | None, bool]:
+    """The optimum ``t`` [N] if ``basis`` is optimal (:func:`_margin_on_basis`), and whether it is
+    primal or dual feasible (a start for :func:`_pivot_to_optimum`)."""
+    sol = _basic_solution(G, w, basis)
+    if sol is None:
+        return None, False
+    z, red = sol
+    primal, dual = _feasibility(z, red, body_weight)
+    return (float(z[-1]) if primal and dual else None), primal or dual
+
+
+def _basic_solution(G: np.ndarray, w: np.ndarray, basis: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The basic solution ``z`` (the 5 basic mu, then t) of ``basis`` and minus the reduced costs
+    ``G' y`` of all columns (None: a singular basis)."""
+    B = np.column_stack([G[:, list(basis)], G.sum(axis=1)])
+    try:
+        z = np.linalg.solve(B, w)
+        y = np.linalg.solve(B.T, np.r_[np.zeros(len(basis)), 1.0])   # duals: B'y = c_B
+    except np.linalg.LinAlgError:
+        return None
+    if not (np.all(np.isfinite(z)) and np.all(np.isfinite(y))):
+        return None
+    return z, G.T @ y
+
+
+def _feasibility(z: np.ndarray, red: np.ndarray, body_weight: float) -> tuple[bool, bool]:
+    """Primal (basic mu >= 0, ``|t| <= body_weight``) and dual (no column with a negative ``G' y``)
+    feasibility of a basic solution, to :data:`BASIS_TOL` relative."""
+    scale = max(1.0, float(np.abs(z).max()))
+    primal = bool(np.all(z[:-1] >= -BASIS_TOL * scale) and abs(z[-1]) <= body_weight)
+    dual = bool(np.all(red >= -BASIS_TOL * max(1.0, float(np.abs(red).max()))))
+    return primal, dual
+
+
+def _pivot_to_optimum(G: np.ndarray, w: np.ndarray, body_weight: float,
+                      basis: tuple[int, ...]) -> tuple[tuple[int, ...], float] | None:
+    """Simplex pivots (Bland's rule, ``t`` kept basic) from a primal or a dual feasible basis of
+    the margin LP to an optimal one: that basis and its ``t`` [N]; None if it is not reached in :data:`MAX_PIVOTS` pivots, or if
+    a step leaves both feasibilities, meets a singular basis or an unbounded or bound-limited
+    ``t`` (HiGHS then solves the LP)."""
+    cols = list(basis)
+    for _ in range(MAX_PIVOTS):
+        sol = _basic_solution(G, w, tuple(cols))
+        if sol is None:
+            return None
+        z, red = sol
+        primal, dual = _feasibility(z, red, body_weight)
+        if primal and dual:
+            return tuple(cols), float(z[-1])
+        B = np.column_stack([G[:, cols], G.sum(axis=1)])
+        step = _primal_pivot(G, B, z, red, cols) if primal else _dual_pivot(G, B, z, red, cols) if dual else None
+        if step is None:
+            return None
+        leave, enter = step
+        cols[leave] = enter
+    return None
+
+
+def _primal_pivot(G: np.ndarray, B: np.ndarray, z: np.ndarray, red: np.ndarray,
+                  cols: list[int]) -> tuple[int, int] | None:
+    """Primal simplex step: the entering column (the first with ``G' y < 0``) and the basic mu that
+    leaves (ratio test, first index on ties); None if ``t`` is unbounded along it."""
+    tol = BASIS_TOL * max(1.0, float(np.abs(red).max()))
+    enter = int(np.flatnonzero(red < -tol)[0])
+    d = np.linalg.solve(B, G[:, enter])[:-1]     # the basic mu decrease by theta d
+    ok = d > 1e-12 * max(1.0, float(np.abs(d).max()))
+    if not ok.any():
+        return None
+    ratios = np.where(ok, np.maximum(z[:-1], 0.0) / np.where(ok, d, 1.0), np.inf)
+    best = float(ratios.min())
+    leave = min((k for k in range(len(cols)) if ratios[k] <= best), key=lambda k: cols[k])
+    return leave, enter
+
+
+def _dual_pivot(G: np.ndarray, B: np.ndarray, z: np.ndarray, red: np.ndarray,
+                cols: list[int]) -> tuple[int, int] | None:
+    """Dual simplex step: the basic mu that leaves (the first negative one; ``t`` out of its bounds:
+    None) and the entering column (dual ratio test, first index on ties)."""
+    scale = max(1.0, float(np.abs(z).max()))
+    neg = np.flatnonzero(z[:-1] < -BASIS_TOL * scale)
+    if neg.size == 0:
+        return None
+    leave = int(min(neg, key=lambda k: cols[k]))
+    row = np.linalg.solve(B.T, np.eye(len(z))[leave])     # row ``leave`` of B^-1
+    alpha = row @ G
+    cand = np.flatnonzero(alpha < -1e-12 * max(1.0, float(np.abs(alpha).max())))
+    cand = cand[~np.isin(cand, cols)]
+    if cand.size == 0:
+        return None       # the LP is infeasible for this t: HiGHS decides
+    ratios = np.maximum(red[cand], 0.0) / -alpha[cand]
+    enter = int(cand[np.flatnonzero(ratios <= ratios.min())[0]])
+    return leave, enter
 
 
 def _margin_on_basis(G: np.ndarray, w: np.ndarray, body_weight: float,
                      basis: tuple[int, ...]) -> float | None:
     """The margin LP's optimum ``t`` [N] if ``basis`` (5 generator columns, with ``t`` basic) is an
     optimal basis of ``max t s.t. G mu + t G 1 = w, mu >= 0, |t| <= body_weight``, else None."""
-    cols = list(basis)
-    s = G.sum(axis=1)
-    B = np.column_stack([G[:, cols], s])
-    try:
-        z = np.linalg.solve(B, w)
-        y = np.linalg.solve(B.T, np.r_[np.zeros(len(cols)), 1.0])   # duals: B'y = c_B
-    except np.linalg.LinAlgError:
-        return None
-    scale = max(1.0, float(np.abs(z).max()))
-    if not (np.all(np.isfinite(z)) and np.all(z[:-1] >= -BASIS_TOL * scale) and abs(z[-1]) <= body_weight):
-        return None
-    red = G.T @ y     # minus the reduced costs of the columns at mu = 0: optimal if none is negative
-    if not (np.all(np.isfinite(red)) and np.all(red >= -BASIS_TOL * max(1.0, float(np.abs(red).max())))):
-        return None
-    return float(z[-1])
+    return _basis_state(G, w, body_weight, basis)[0]
