@@ -113,8 +113,8 @@ class _StandIn(BackgroundBuild):
 def test_problem_solves_uncompiled_then_uses_the_libraries(male, monkeypatch: pytest.MonkeyPatch) -> None:
     builds: list[_StandIn] = []
 
-    def fake_start(solvers, options, **kw):
-        builds.append(_StandIn(solvers))
+    def fake_start(nlps, options, **kw):   # the NLP functions x, p -> f, g: their solvers stand in for the libraries
+        builds.append(_StandIn({k: ca.nlpsol(k, "ipopt", f, options[k]) for k, f in nlps.items()}))
         return builds[-1]
 
     monkeypatch.setattr(problem_module, "background_enabled", lambda: True)

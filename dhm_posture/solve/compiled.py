@@ -5,8 +5,9 @@ by the system compiler evaluate ~2-3x faster (the effort stage's Lagrangian Hess
 ``gcc -O1``). Compiling the stage NLPs of one problem structure takes tens of seconds, so the
 shared libraries are kept in a cache directory, named by a hash of what fixes the generated C
 code (the NLP, the CasADi version; see :func:`_key`) and of the compiler command: the cost is paid
-once per machine, later builds of the same structure (in any process) only hash the NLP and load
-the libraries (~0.1 s).
+once per machine, later builds of the same structure (in any process) only hash the NLP function
+``x, p -> f, g`` (:func:`nlp_function`) and load the libraries (~1-10 ms each): no symbolic
+``nlpsol`` (whose derivatives take 0.1-1.5 s per stage to build) is built then.
 
 Cache directory: ``$DHM_POSTURE_CACHE`` if set, else ``$XDG_CACHE_HOME/dhm_posture`` (default
 ``~/.cache/dhm_posture``), sub-folder ``nlp``. Compiler: ``$CC`` if set, else ``gcc``, else ``cc``.
@@ -64,16 +65,17 @@ from dhm_posture.solve.nlp_cache import (DEFAULT_CACHE_MAX_MB, PRUNE_MIN_AGE_S, 
 
 __all__ = ["DEFAULT_CACHE_MAX_MB", "BackgroundBuild", "CacheInfo", "CompileError", "FunctionBuild", "FunctionSet",
            "background_enabled", "cache_dir", "cache_info", "cache_max_bytes", "compile_functions", "compile_nlpsols",
-           "compiled_or_none", "find_compiler", "load_functions", "prune_cache", "start_background_compile",
-           "start_background_functions"]
+           "compiled_or_none", "find_compiler", "load_functions", "load_nlpsol", "nlp_function", "prune_cache",
+           "start_background_compile", "start_background_functions"]
 
 #: the functions ``nlpsol`` loads from a compiled library (CasADi's ``generate_dependencies`` set)
 _NLP_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 #: -O1: ~3x faster evaluation than CasADi's virtual machine; -O2 takes > 6x longer to compile
 #: the effort stage (minutes, 2 GB) for no measured gain
 DEFAULT_FLAGS: tuple[str, ...] = ("-O1",)
-#: bump when the generated library's layout changes (invalidates the cache)
-_FORMAT = "dhm_posture-nlp-1"
+#: bump when the generated library's layout or its key changes (invalidates the cache; 2: keyed by
+#: the NLP function, not an ``nlpsol``'s oracle, the C generated from an ``nlpsol`` with default options)
+_FORMAT = "dhm_posture-nlp-2"
 #: the same for the libraries of plain functions (:class:`FunctionSet`)
 _FORMAT_FUNCTIONS = "dhm_posture-functions-1"
 
@@ -97,8 +99,23 @@ def compile_command(flags: Sequence[str] = DEFAULT_FLAGS) -> list[str] | None:
     return None if cc is None else [cc, "-fPIC", "-shared", *flags]
 
 
-def _source(solver: ca.Function) -> str:
-    """C code of the NLP functions of an ``nlpsol`` (IPOPT) solver."""
+def nlp_function(nlp: dict[str, ca.SX]) -> ca.Function:
+    """The NLP ``x, p -> f, g`` of an ``nlpsol`` problem dict, as the ``nlpsol`` would build it (its
+    oracle): its serialisation keys the compiled library (:func:`_key`), and the background
+    compiler builds the ``nlpsol`` from it; no derivative is computed here (cheap)."""
+    return ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
+
+
+def _oracle(nlp: ca.Function) -> ca.Function:
+    """The NLP function ``x, p -> f, g`` of an NLP function or of an ``nlpsol`` (its oracle)."""
+    return nlp.oracle() if nlp.is_a("Nlpsol", True) else nlp
+
+
+def _source(nlp: ca.Function) -> str:
+    """C code of the NLP functions of the IPOPT ``nlpsol`` of an NLP function ``x, p -> f, g`` (built
+    here with default options: the generated functions do not depend on the solver's options, and
+    the same NLP gives the same C in every process)."""
+    solver = ca.nlpsol("dhm_posture_nlp", "ipopt", nlp, {})
     cg = ca.CodeGenerator("dhm_posture_nlp", {"with_header": False})
     cg.add(solver.oracle())
     for name in _NLP_FUNCTIONS:
@@ -106,14 +123,20 @@ def _source(solver: ca.Function) -> str:
     return cg.dump()
 
 
-def _key(solver: ca.Function, cmd: list[str]) -> str:
-    """Cache key of a solver's compiled library.
+def _key(nlp: ca.Function, cmd: list[str]) -> str:
+    """Cache key of the compiled library of an NLP function ``x, p -> f, g``.
 
-    The generated C code is a function of the NLP (the solver's oracle: x, p -> f, g), the set of
-    derivative functions and the CasADi version; hashing the serialised oracle instead of the C
-    code gives the same key without generating megabytes of C (seconds) on every cache hit.
+    The generated C code is a function of the NLP, the set of derivative functions and the CasADi
+    version; hashing the serialised NLP function instead of the C code gives the same key without
+    building the ``nlpsol`` and generating megabytes of C (seconds) on every cache hit.
     """
-    return _hash(_FORMAT, solver.oracle().serialize(), ",".join(_NLP_FUNCTIONS), " ".join(cmd), ca.__version__)
+    return _hash(_FORMAT, nlp.serialize(), ",".join(_NLP_FUNCTIONS), " ".join(cmd), ca.__version__)
+
+
+def load_nlpsol(name: str, lib: Path, options: dict[str, Any]) -> ca.Function:
+    """The IPOPT ``nlpsol`` that evaluates the NLP functions of a compiled library (~1-10 ms)."""
+    mark_used(lib)
+    return ca.nlpsol(f"{name}_compiled", "ipopt", str(lib), options)
 
 
 def _hash(*parts: str) -> str:
@@ -124,16 +147,17 @@ def _hash(*parts: str) -> str:
     return h.hexdigest()[:24]
 
 
-def compile_nlpsols(solvers: dict[str, ca.Function], options: dict[str, dict[str, Any]], *,
+def compile_nlpsols(nlps: dict[str, ca.Function], options: dict[str, dict[str, Any]], *,
                     flags: Sequence[str] = DEFAULT_FLAGS, folder: Path | None = None) -> dict[str, ca.Function]:
-    """Compiled equivalents of IPOPT ``nlpsol`` solvers (same NLP, same options).
+    """Compiled IPOPT ``nlpsol`` solvers of NLPs (a cache hit builds no symbolic ``nlpsol``).
 
     Libraries not yet in the cache are generated and compiled, in parallel (one compiler process
     per core).
 
     Args:
-        solvers: name -> ``nlpsol`` built from an SX NLP with the IPOPT plugin.
-        options: name -> the ``nlpsol`` options the solver was built with.
+        nlps: name -> the NLP, an SX function ``x, p -> f, g`` (:func:`nlp_function`) or an IPOPT
+            ``nlpsol`` built from one (its oracle is used).
+        options: name -> the ``nlpsol`` options of the solver.
         flags: compiler flags (the library is keyed by them too).
         folder: cache folder (default :func:`cache_dir`).
 
@@ -150,17 +174,16 @@ def compile_nlpsols(solvers: dict[str, ca.Function], options: dict[str, dict[str
     folder.mkdir(parents=True, exist_ok=True)
     todo: dict[str, tuple[Path, ca.Function]] = {}
     libs: dict[str, Path] = {}
-    for name, solver in solvers.items():
-        lib = folder / f"{name}_{_key(solver, cmd)}.so"
+    for name, nlp in nlps.items():
+        oracle = _oracle(nlp)
+        lib = folder / f"{name}_{_key(oracle, cmd)}.so"
         libs[name] = lib
-        if lib.exists():
-            mark_used(lib)
-        else:
-            todo[name] = (lib, functools.partial(_source, solver))
+        if not lib.exists():
+            todo[name] = (lib, functools.partial(_source, oracle))
     _build(todo, cmd, folder)
     if todo:
         prune_after_build(folder)
-    return {name: ca.nlpsol(f"{name}_compiled", "ipopt", str(libs[name]), options[name]) for name in solvers}
+    return {name: load_nlpsol(name, libs[name], options[name]) for name in nlps}
 
 
 def _build(todo: dict[str, tuple[Path, Callable[[], str]]], cmd: list[str], folder: Path, *,
@@ -192,11 +215,11 @@ def _build(todo: dict[str, tuple[Path, Callable[[], str]]], cmd: list[str], fold
         raise CompileError("; ".join(errors))
 
 
-def compiled_or_none(solvers: dict[str, ca.Function], options: dict[str, dict[str, Any]],
+def compiled_or_none(nlps: dict[str, ca.Function], options: dict[str, dict[str, Any]],
                      **kwargs: Any) -> dict[str, ca.Function] | None:
     """:func:`compile_nlpsols`, or ``None`` with a warning when compiling is not possible."""
     try:
-        return compile_nlpsols(solvers, options, **kwargs)
+        return compile_nlpsols(nlps, options, **kwargs)
     except (CompileError, OSError, RuntimeError) as exc:
         warnings.warn(f"options.jit: compiled NLP solvers unavailable ({exc}); using CasADi's evaluator",
                       RuntimeWarning, stacklevel=3)
@@ -247,10 +270,7 @@ class BackgroundBuild:
         """The compiled solvers once every library exists (loaded on this call), else ``None``."""
         if not self.ready():
             return None
-        for lib in self.libs.values():
-            mark_used(lib)
-        return {name: ca.nlpsol(f"{name}_compiled", "ipopt", str(lib), self.options[name])
-                for name, lib in self.libs.items()}
+        return {name: load_nlpsol(name, lib, self.options[name]) for name, lib in self.libs.items()}
 
     def wait(self, timeout: float) -> bool:
         """Wait up to ``timeout`` [s] for the libraries; whether they are ready (for tests, benchmarks)."""
@@ -274,13 +294,15 @@ def _take_lock(lock: Path) -> bool:
     return True
 
 
-def start_background_compile(solvers: dict[str, ca.Function], options: dict[str, dict[str, Any]], *,
+def start_background_compile(nlps: dict[str, ca.Function], options: dict[str, dict[str, Any]], *,
                              flags: Sequence[str] = DEFAULT_FLAGS, folder: Path | None = None) -> BackgroundBuild | None:
-    """Compile the solvers' NLP functions in a detached process; returns at once.
+    """Compile the NLPs' IPOPT functions in a detached process (which builds their ``nlpsol``s from
+    the serialised NLP functions); returns at once.
 
     Args:
-        solvers: name -> ``nlpsol`` built from an SX NLP with the IPOPT plugin.
-        options: name -> the ``nlpsol`` options the solver was built with.
+        nlps: name -> the NLP, an SX function ``x, p -> f, g`` (:func:`nlp_function`) or an IPOPT
+            ``nlpsol`` built from one (its oracle is used).
+        options: name -> the ``nlpsol`` options to load the compiled solver with.
         flags: compiler flags (the library is keyed by them too).
         folder: cache folder (default :func:`cache_dir`).
 
@@ -294,13 +316,14 @@ def start_background_compile(solvers: dict[str, ca.Function], options: dict[str,
     folder = folder or cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        libs = {name: folder / f"{name}_{_key(s, cmd)}.so" for name, s in solvers.items()}
+        oracles = {name: _oracle(nlp) for name, nlp in nlps.items()}
+        libs = {name: folder / f"{name}_{_key(o, cmd)}.so" for name, o in oracles.items()}
         if any(_failed_recently(lib) for lib in libs.values()):
             return None   # its compiler failed: not tried again for a while (the log is in the marker)
         todo = {name: lib for name, lib in libs.items() if not lib.exists() and _take_lock(lib.with_suffix(".lock"))}
         build = BackgroundBuild(libs, options)
         if todo:
-            build.process = _spawn_job(cmd, folder, {name: (lib, solvers[name].oracle(), {})
+            build.process = _spawn_job(cmd, folder, {name: (lib, oracles[name], {})
                                                      for name, lib in todo.items()})
     except OSError as exc:
         warnings.warn(f"compiled NLP solvers: background compilation not started ({exc})", RuntimeWarning,
@@ -312,7 +335,7 @@ def start_background_compile(solvers: dict[str, ca.Function], options: dict[str,
 def _spawn_job(cmd: list[str], folder: Path, todo: dict[str, tuple[Path, ca.Function, dict[str, Any]]]
                ) -> subprocess.Popen[bytes]:
     """Start the background compiler on ``todo``: name -> (library, the function its C code follows
-    from, ``{}`` for an ``nlpsol``'s oracle or a :class:`FunctionSet`'s ``builder`` and ``names``)."""
+    from, ``{}`` for an NLP function ``x, p -> f, g`` or a :class:`FunctionSet`'s ``builder`` and ``names``)."""
     job_dir = Path(tempfile.mkdtemp(dir=folder, prefix=".build_"))
     jobs = []
     for name, (lib, source_fn, extra) in todo.items():
@@ -348,7 +371,7 @@ def _job_source(job: dict[str, Any]) -> Callable[[], str]:
     if job.get("builder"):
         built = _built_functions(job["builder"], oracle)
         return functools.partial(_functions_source, {name: built[name] for name in job["names"]})
-    return functools.partial(_source, ca.nlpsol(job["name"], "ipopt", oracle, {}))
+    return functools.partial(_source, oracle)
 
 
 def _run_job(job_file: Path) -> int:
@@ -391,7 +414,7 @@ class FunctionSet:
     Attributes:
         name: the library's name (before its key).
         key: the function the others are built from (e.g. the NLP ``x, p -> f, g``); its
-            serialisation keys the library, as an ``nlpsol``'s oracle does (:func:`_key`).
+            serialisation keys the library, as an NLP function's does (:func:`_key`).
         builder: ``"module:function"`` that builds the functions from ``key`` (name -> Function);
             the background compiler imports it.
         version: the builder's version: bump it when what the builder computes changes.

@@ -41,7 +41,8 @@ import numpy as np
 from dhm_posture.model.comfort import comfort_data
 from dhm_posture.model.functions import FastEvaluator
 from dhm_posture.model.human import HumanModel
-from dhm_posture.solve.compiled import BackgroundBuild, background_enabled, compiled_or_none, start_background_compile
+from dhm_posture.solve.compiled import (BackgroundBuild, background_enabled, compiled_or_none, nlp_function,
+                                        start_background_compile)
 from dhm_posture.solve.layout import Layout
 from dhm_posture.solve.sqp import SqpOptions, SqpSolver
 from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task
@@ -280,9 +281,13 @@ class PostureProblem:
         return terms, s, outs
 
     def _build_stages(self, terms: list[Term], x: ca.SX, p: ca.SX, options: SolverOptions) -> None:
-        """One NLP per stage over its free variables (the others enter as parameters)."""
+        """One NLP per stage over its free variables (the others enter as parameters); their
+        solvers are built on first use (:meth:`stage_solver`), compiled ones loaded now."""
         self._g_bounds: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        #: the stage solvers built, loaded or replaced so far (:meth:`stage_solver` builds the others)
         self._solvers: dict[str, ca.Function | SqpSolver] = {}
+        self._solver_lock = threading.Lock()
+        self._options = options
         #: per stage: the IPOPT solver last called and its buffered evaluator (:meth:`_call_solver`)
         self._buffered: dict[str, tuple[ca.Function, BufferedFunction]] = {}
         #: the symbolic NLP of each stage (x, p, f, g), for inspection and other solvers
@@ -299,23 +304,28 @@ class PostureProblem:
             f, g, lb, ub = stacked[stage]
             self.objectives[stage] = f
             self._g_bounds[stage] = (lb, ub)
-            self.nlps[stage] = nlp = self._stage_nlp(stage, next(merged), next(merged), x, p)
-            self._solvers[stage] = self._make_solver(stage, nlp, options, self._early_stop(stage))
+            self.nlps[stage] = self._stage_nlp(stage, next(merged), next(merged), x, p)
             self._g_fun[stage] = ca.Function(f"g_{stage}", [x, p], [g])
         #: whether the stage solvers evaluate compiled C (``options.jit`` and a working compiler)
         self.compiled = False
         #: the libraries compiled in the background (``jit="auto"``), until they are loaded
         self.background: BackgroundBuild | None = None
-        if options.backend != "ipopt" or options.jit is False:
-            return
-        ipopt_opts = {s: self._ipopt_options(s, options) for s in STAGES}
+        if options.backend == "ipopt" and options.jit is not False:
+            self._start_compiled(options)
+
+    def _start_compiled(self, options: SolverOptions) -> None:
+        """The compiled stage solvers: loaded from the cache (``jit=True``: compiled now where
+        missing), or compiled in the background (``jit="auto"``). Either way from the NLP functions
+        ``x, p -> f, g`` alone: no symbolic ``nlpsol`` is built for them in this process."""
+        nlps = {stage: nlp_function(self.nlps[stage]) for stage in STAGES}
+        ipopt_opts = {stage: self._ipopt_options(stage, options) for stage in STAGES}
         if options.jit is True:
-            comp = compiled_or_none(self._solvers, ipopt_opts)
+            comp = compiled_or_none(nlps, ipopt_opts)
             if comp is not None:
                 self._solvers.update(comp)
                 self.compiled = True
         elif background_enabled():
-            self.background = start_background_compile(self._solvers, ipopt_opts)
+            self.background = start_background_compile(nlps, ipopt_opts)
             self._poll_background()
 
     def _poll_background(self) -> None:
@@ -430,10 +440,18 @@ class PostureProblem:
 
     def stage_solver(self, stage: str) -> Any:
         """The solver of ``stage`` now (an IPOPT ``nlpsol``, compiled or not, an SQP solver, or a
-        replacement); for benchmarks and inspection."""
+        replacement), built on the first call (an uncompiled ``nlpsol`` derives its NLP's
+        gradients, Jacobian and Hessian then: 0.05-1.5 s; the solves call this too)."""
         if self.background is not None:
             self._poll_background()
-        return self._solvers[stage]
+        solver = self._solvers.get(stage)
+        if solver is None:
+            with self._solver_lock:   # the viewer solves in threads: one build per stage
+                solver = self._solvers.get(stage)
+                if solver is None:
+                    solver = self._make_solver(stage, self.nlps[stage], self._options, self._early_stop(stage))
+                    self._solvers[stage] = solver
+        return solver
 
     def replace_solver(self, stage: str, solver: Any) -> None:
         """Solve ``stage`` with another solver: a callable taking and returning IPOPT's
@@ -448,9 +466,7 @@ class PostureProblem:
     def solve_stage(self, stage: str, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray,
                     ubx: np.ndarray) -> StageSolution:
         """Solve one stage from ``x0``; never raises for a solver failure."""
-        if self.background is not None:
-            self._poll_background()
-        solver = self._solvers[stage]
+        solver = self.stage_solver(stage)
         lbg, ubg = self._g_bounds[stage]
         x0c = np.clip(x0, lbx, ubx)
         fr = self.free[stage]
