@@ -167,3 +167,77 @@ def test_a_failing_compiler_is_not_retried(tmp_path: Path, monkeypatch: pytest.M
     marker = build.libs["rosen"].with_suffix(".failed")
     assert "no space left" in marker.read_text()
     assert start_background_compile(solvers, opts) is None   # not started again: uncompiled solves
+
+
+class _NlpsolCalls(list):
+    """``casadi.nlpsol`` recording its calls: (name, whether it loaded a library or built a symbolic solver)."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        super().__init__()
+        real = ca.nlpsol
+
+        def nlpsol(name, plugin, nlp, *args):
+            self.append((name, "library" if isinstance(nlp, str) else "symbolic"))
+            return real(name, plugin, nlp, *args)
+        monkeypatch.setattr(ca, "nlpsol", nlpsol)
+
+
+def _reach_problem(male, options: SolverOptions):
+    from dhm_posture.solve import Stance, inputs
+    from dhm_posture.solve.problem import PostureProblem
+
+    stance = Stance()
+    task = Task("r_palm", Target([0.45, -0.25, 1.05]))
+    return PostureProblem(male, stance, task, inputs.all_supports(male, stance, []), options)
+
+
+@pytest.mark.parametrize("backend", ["ipopt", "sqp"])
+def test_stage_solvers_are_built_on_first_use(male, monkeypatch: pytest.MonkeyPatch, backend: str) -> None:
+    """No stage solver is built with the problem; each on its stage's first solve, once."""
+    calls = _NlpsolCalls(monkeypatch)
+    prob = _reach_problem(male, SolverOptions(jit=False, backend=backend))
+    assert not calls and not prob._solvers
+    effort = prob.stage_solver("effort")
+    assert prob.stage_solver("effort") is effort
+    assert calls == ([("effort_ipopt", "symbolic")] if backend == "ipopt" else [])
+    assert set(prob._solvers) == {"effort"}
+
+
+def test_a_prediction_builds_only_the_stage_solvers_it_uses(male, monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = _NlpsolCalls(monkeypatch)
+    pred = PosturePredictor(male)
+    task = Task("r_palm", Target([0.45, -0.25, 1.05]))
+    r = pred.predict(task, options=SolverOptions(jit=False))
+    ipopt_ik = any(s.stage == "ik" and not s.return_status.startswith("LM_") for s in r.stages)
+    assert r.feasible
+    assert sorted(calls) == sorted([("stability_ipopt", "symbolic"), ("effort_ipopt", "symbolic")]
+                                   + ([("ik_ipopt", "symbolic")] if ipopt_ik else []))
+    again = pred.predict(task, options=SolverOptions(jit=False))
+    assert len(calls) == 2 + ipopt_ik        # built once per problem
+    assert again.lambda_overall == r.lambda_overall
+
+
+def test_cached_libraries_are_loaded_without_a_symbolic_nlpsol(male, tmp_path: Path,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """``jit=True`` (and "auto") with every library in the cache: the problem loads three compiled
+    solvers and builds no symbolic ``nlpsol``. The libraries here are stand-ins (compiling the
+    manikin's NLPs takes minutes): the test is about which ``nlpsol`` calls the build makes."""
+    import dhm_posture.solve.compiled as compiled
+
+    monkeypatch.setenv("DHM_POSTURE_CACHE", str(tmp_path))
+    monkeypatch.setattr(compiled, "compile_command", lambda flags=(): ["cc", "-shared"])
+    monkeypatch.setattr(compiled, "_build", lambda todo, cmd, folder, **kw: [lib.touch() for lib, _ in todo.values()])
+    loaded: list[str] = []
+    monkeypatch.setattr(compiled, "load_nlpsol", lambda name, lib, options: loaded.append(name) or f"lib:{name}")
+    prob = _reach_problem(male, SolverOptions(jit=True))           # fills the cache with the stand-ins
+    assert prob.compiled and sorted(loaded) == sorted(problem_module.STAGES)
+    libs = sorted(p.name for p in (tmp_path / "nlp").glob("*.so"))
+    assert len(libs) == 3
+    calls = _NlpsolCalls(monkeypatch)
+    monkeypatch.setattr(compiled, "_build", lambda todo, *a, **k: todo and pytest.fail("the libraries are in the cache"))
+    for jit in (True, "auto"):
+        monkeypatch.setattr(problem_module, "background_enabled", lambda: True)
+        prob = _reach_problem(male, SolverOptions(jit=jit))
+        assert prob.compiled and prob.background is None and not calls
+        assert prob.stage_solver("ik") == "lib:ik" and not calls
+    assert sorted(p.name for p in (tmp_path / "nlp").glob("*.so")) == libs   # the same keys

@@ -17,12 +17,16 @@ pytestmark = pytest.mark.skipif(comp.find_compiler() is None, reason="no C compi
 _OPTS = {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10}, "print_time": False, "error_on_fail": False}
 
 
-def _nlp(a: float = 1.0) -> ca.Function:
+def _nlp_dict(a: float = 1.0) -> dict[str, ca.SX]:
     """Rosenbrock in 3 variables, parameter p shifts the valley, one nonlinear inequality."""
     x = ca.SX.sym("x", 3)
     p = ca.SX.sym("p")
     f = a * (x[1] - x[0] ** 2) ** 2 + (p - x[0]) ** 2 + (x[2] - x[1]) ** 2
-    return ca.nlpsol("s", "ipopt", {"x": x, "p": p, "f": f, "g": ca.sumsqr(x)}, _OPTS)
+    return {"x": x, "p": p, "f": f, "g": ca.sumsqr(x)}
+
+
+def _nlp(a: float = 1.0) -> ca.Function:
+    return ca.nlpsol("s", "ipopt", _nlp_dict(a), _OPTS)
 
 
 def _solve(s: ca.Function, p: float) -> np.ndarray:
@@ -49,6 +53,24 @@ def test_compiled_solver_matches_and_is_cached(tmp_path, monkeypatch):
     again = comp.compile_nlpsols({"demo": _nlp()}, {"demo": _OPTS}, folder=tmp_path)
     assert libs[0].stat().st_mtime_ns == mtime
     np.testing.assert_allclose(_solve(again["demo"], 0.5), _solve(s, 0.5), atol=1e-12)
+
+
+def test_nlp_function_key_and_a_cache_hit_without_a_symbolic_nlpsol(tmp_path, monkeypatch):
+    """Libraries are keyed by the NLP function x, p -> f, g: an nlpsol of the same NLP (its oracle)
+    has the same key, and a cache hit only loads the library (no symbolic nlpsol is built)."""
+    s, nlp = _nlp(), comp.nlp_function(_nlp_dict())
+    first = comp.compile_nlpsols({"demo": nlp}, {"demo": _OPTS}, folder=tmp_path)
+    (lib,) = tmp_path.glob("demo_*.so")
+    real, calls = ca.nlpsol, []
+    monkeypatch.setattr(ca, "nlpsol", lambda name, plugin, arg, *a: calls.append(arg) or real(name, plugin, arg, *a))
+    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("the cached library should be reused"))
+    again = comp.compile_nlpsols({"demo": nlp}, {"demo": _OPTS}, folder=tmp_path)
+    assert calls == [str(lib)]
+    comp.compile_nlpsols({"demo": s}, {"demo": _OPTS}, folder=tmp_path)   # the nlpsol: the same key
+    assert list(tmp_path.glob("demo_*.so")) == [lib]
+    for p in (0.5, 2.0):
+        np.testing.assert_allclose(_solve(again["demo"], p), _solve(s, p), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(_solve(first["demo"], p), _solve(s, p), rtol=0, atol=1e-12)
 
 
 def test_cache_key_follows_the_code(tmp_path):
