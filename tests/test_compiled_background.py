@@ -195,12 +195,17 @@ def _reach_problem(male, options: SolverOptions):
 def test_stage_solvers_are_built_on_first_use(male, monkeypatch: pytest.MonkeyPatch, backend: str) -> None:
     """No stage solver is built with the problem; each on its stage's first solve, once."""
     calls = _NlpsolCalls(monkeypatch)
+    real_sqp = problem_module.SqpSolver
+
+    def sqp(nlp, options, **kw):
+        calls.append(("sqp", "symbolic"))
+        return real_sqp(nlp, options, **kw)
+    monkeypatch.setattr(problem_module, "SqpSolver", sqp)
     prob = _reach_problem(male, SolverOptions(jit=False, backend=backend))
-    assert not calls and not prob._solvers
+    assert not calls
     effort = prob.stage_solver("effort")
     assert prob.stage_solver("effort") is effort
-    assert calls == ([("effort_ipopt", "symbolic")] if backend == "ipopt" else [])
-    assert set(prob._solvers) == {"effort"}
+    assert calls == [("effort_ipopt" if backend == "ipopt" else "sqp", "symbolic")]
 
 
 def test_a_prediction_builds_only_the_stage_solvers_it_uses(male, monkeypatch: pytest.MonkeyPatch) -> None:
