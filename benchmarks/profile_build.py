@@ -1,7 +1,8 @@
 """Profile: what building the problem structures of a scenario costs (issue 16 item 1).
 
 Solves the scenario once (sequential, uncompiled) to learn which structures it builds, then builds
-each again and prints its time split into IPOPT's derivative generation (``ca.nlpsol``), the
+each again with its three stage solvers (built on a problem's first solve of each stage; here all
+three) and prints its time split into IPOPT's derivative generation (``ca.nlpsol``), the
 common-subexpression pass (``ca.cse``) and the rest, and the instruction counts of the derivative
 functions IPOPT evaluates (gradient, constraint Jacobian, Lagrangian Hessian) per stage. The
 instruction counts do not depend on the machine's load; the times do.
@@ -72,6 +73,8 @@ def main() -> None:
         try:
             t = time.perf_counter()
             prob = problem.PostureProblem(*a)
+            for st in problem.STAGES:   # the stage solvers are built on first use: all three here
+                prob.stage_solver(st)
             wall = time.perf_counter() - t
         finally:
             for n, fn in real.items():
