@@ -206,6 +206,9 @@ def test_stage_solvers_are_built_on_first_use(male, monkeypatch: pytest.MonkeyPa
     effort = prob.stage_solver("effort")
     assert prob.stage_solver("effort") is effort
     assert calls == [("effort_ipopt" if backend == "ipopt" else "sqp", "symbolic")]
+    prob.build_solvers()                     # before a fork: the other two, once
+    prob.build_solvers()
+    assert len(calls) == 3 and prob.stage_solver("effort") is effort
 
 
 def test_a_prediction_builds_only_the_stage_solvers_it_uses(male, monkeypatch: pytest.MonkeyPatch) -> None:

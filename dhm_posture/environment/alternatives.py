@@ -438,12 +438,12 @@ def _solve_sets(solver: _Solver, sets: list[ContactSet], q0: np.ndarray, workers
     groups = [structure_key(m, cs.stance, solver.task, sup, plain) for cs, sup in zip(sets, sups, strict=True)]
     if workers > 1:
         # a structure whose sets are split between workers is built here once, before the fork,
-        # rather than once in each of them
+        # rather than once in each of them (its stage solvers too: they are built on first use)
         seen: dict[Any, int] = {}
         for k, idx in enumerate(assign(groups, workers)):
             for i in idx:
                 if seen.setdefault(groups[i], k) != k:
-                    solver.predictor.problem(sets[i].stance, solver.task, sups[i], plain)
+                    solver.predictor.problem(sets[i].stance, solver.task, sups[i], plain).build_solvers()
 
     def one(cs: ContactSet) -> tuple[PostureResult, float]:
         return solver.solve(cs.stance, cs.supports, [c.object_name for c in cs.candidates], initial=q0)

@@ -453,6 +453,12 @@ class PostureProblem:
                     self._solvers[stage] = solver
         return solver
 
+    def build_solvers(self, stages: tuple[str, ...] = STAGES) -> None:
+        """Build the solvers of ``stages`` now rather than on their first solve (a structure
+        shared by forked worker processes is built once, before the fork)."""
+        for stage in stages:
+            self.stage_solver(stage)
+
     def replace_solver(self, stage: str, solver: Any) -> None:
         """Solve ``stage`` with another solver: a callable taking and returning IPOPT's
         ``nlpsol`` arguments (``x0, p, lbx, ubx, lbg, ubg`` -> ``x, f, g``) with a ``stats()``
