@@ -47,10 +47,12 @@ def slow_cc(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 
 @needs_cc
-def test_background_compile_returns_at_once_and_the_library_solves_the_same(slow_cc: Path) -> None:
+@pytest.mark.parametrize("given", ["nlpsol", "nlp_function"])
+def test_background_compile_returns_at_once_and_the_library_solves_the_same(slow_cc: Path, given: str) -> None:
     solvers, opts = _small_solver()
     t = time.perf_counter()
-    build = start_background_compile(solvers, opts)
+    nlps = solvers if given == "nlpsol" else {k: s.oracle() for k, s in solvers.items()}   # x, p -> f, g
+    build = start_background_compile(nlps, opts)
     started = time.perf_counter() - t
     assert build is not None and build.process is not None
     assert started < 0.5 * SLOW_S           # never waits for the compiler
