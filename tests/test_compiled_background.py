@@ -47,10 +47,12 @@ def slow_cc(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 
 @needs_cc
-def test_background_compile_returns_at_once_and_the_library_solves_the_same(slow_cc: Path) -> None:
+@pytest.mark.parametrize("given", ["nlpsol", "nlp_function"])
+def test_background_compile_returns_at_once_and_the_library_solves_the_same(slow_cc: Path, given: str) -> None:
     solvers, opts = _small_solver()
     t = time.perf_counter()
-    build = start_background_compile(solvers, opts)
+    nlps = solvers if given == "nlpsol" else {k: s.oracle() for k, s in solvers.items()}   # x, p -> f, g
+    build = start_background_compile(nlps, opts)
     started = time.perf_counter() - t
     assert build is not None and build.process is not None
     assert started < 0.5 * SLOW_S           # never waits for the compiler
@@ -113,8 +115,8 @@ class _StandIn(BackgroundBuild):
 def test_problem_solves_uncompiled_then_uses_the_libraries(male, monkeypatch: pytest.MonkeyPatch) -> None:
     builds: list[_StandIn] = []
 
-    def fake_start(solvers, options, **kw):
-        builds.append(_StandIn(solvers))
+    def fake_start(nlps, options, **kw):   # the NLP functions x, p -> f, g: their solvers stand in for the libraries
+        builds.append(_StandIn({k: ca.nlpsol(k, "ipopt", f, options[k]) for k, f in nlps.items()}))
         return builds[-1]
 
     monkeypatch.setattr(problem_module, "background_enabled", lambda: True)
@@ -167,3 +169,85 @@ def test_a_failing_compiler_is_not_retried(tmp_path: Path, monkeypatch: pytest.M
     marker = build.libs["rosen"].with_suffix(".failed")
     assert "no space left" in marker.read_text()
     assert start_background_compile(solvers, opts) is None   # not started again: uncompiled solves
+
+
+class _NlpsolCalls(list):
+    """``casadi.nlpsol`` recording its calls: (name, whether it loaded a library or built a symbolic solver)."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        super().__init__()
+        real = ca.nlpsol
+
+        def nlpsol(name, plugin, nlp, *args):
+            self.append((name, "library" if isinstance(nlp, str) else "symbolic"))
+            return real(name, plugin, nlp, *args)
+        monkeypatch.setattr(ca, "nlpsol", nlpsol)
+
+
+def _reach_problem(male, options: SolverOptions):
+    from dhm_posture.solve import Stance, inputs
+    from dhm_posture.solve.problem import PostureProblem
+
+    stance = Stance()
+    task = Task("r_palm", Target([0.45, -0.25, 1.05]))
+    return PostureProblem(male, stance, task, inputs.all_supports(male, stance, []), options)
+
+
+@pytest.mark.parametrize("backend", ["ipopt", "sqp"])
+def test_stage_solvers_are_built_on_first_use(male, monkeypatch: pytest.MonkeyPatch, backend: str) -> None:
+    """No stage solver is built with the problem; each on its stage's first solve, once."""
+    calls = _NlpsolCalls(monkeypatch)
+    real_sqp = problem_module.SqpSolver
+
+    def sqp(nlp, options, **kw):
+        calls.append(("sqp", "symbolic"))
+        return real_sqp(nlp, options, **kw)
+    monkeypatch.setattr(problem_module, "SqpSolver", sqp)
+    prob = _reach_problem(male, SolverOptions(jit=False, backend=backend))
+    assert not calls
+    effort = prob.stage_solver("effort")
+    assert prob.stage_solver("effort") is effort
+    assert calls == [("effort_ipopt" if backend == "ipopt" else "sqp", "symbolic")]
+    prob.build_solvers()                     # before a fork: the other two, once
+    prob.build_solvers()
+    assert len(calls) == 3 and prob.stage_solver("effort") is effort
+
+
+def test_a_prediction_builds_only_the_stage_solvers_it_uses(male, monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = _NlpsolCalls(monkeypatch)
+    pred = PosturePredictor(male)
+    task = Task("r_palm", Target([0.45, -0.25, 1.05]))
+    r = pred.predict(task, options=SolverOptions(jit=False))
+    ipopt_ik = any(s.stage == "ik" and not s.return_status.startswith("LM_") for s in r.stages)
+    assert r.feasible
+    assert sorted(calls) == sorted([("stability_ipopt", "symbolic"), ("effort_ipopt", "symbolic")]
+                                   + ([("ik_ipopt", "symbolic")] if ipopt_ik else []))
+    again = pred.predict(task, options=SolverOptions(jit=False))
+    assert len(calls) == 2 + ipopt_ik        # built once per problem
+    assert again.lambda_overall == r.lambda_overall
+
+
+def test_cached_libraries_are_loaded_without_a_symbolic_nlpsol(male, tmp_path: Path,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """``jit=True`` (and "auto") with every library in the cache: the problem loads three compiled
+    solvers and builds no symbolic ``nlpsol``. The libraries here are stand-ins (compiling the
+    manikin's NLPs takes minutes): the test is about which ``nlpsol`` calls the build makes."""
+    import dhm_posture.solve.compiled as compiled
+
+    monkeypatch.setenv("DHM_POSTURE_CACHE", str(tmp_path))
+    monkeypatch.setattr(compiled, "compile_command", lambda flags=(): ["cc", "-shared"])
+    monkeypatch.setattr(compiled, "_build", lambda todo, cmd, folder, **kw: [lib.touch() for lib, _ in todo.values()])
+    loaded: list[str] = []
+    monkeypatch.setattr(compiled, "load_nlpsol", lambda name, lib, options: loaded.append(name) or f"lib:{name}")
+    prob = _reach_problem(male, SolverOptions(jit=True))           # fills the cache with the stand-ins
+    assert prob.compiled and sorted(loaded) == sorted(problem_module.STAGES)
+    libs = sorted(p.name for p in (tmp_path / "nlp").glob("*.so"))
+    assert len(libs) == 3
+    calls = _NlpsolCalls(monkeypatch)
+    monkeypatch.setattr(compiled, "_build", lambda todo, *a, **k: todo and pytest.fail("the libraries are in the cache"))
+    for jit in (True, "auto"):
+        monkeypatch.setattr(problem_module, "background_enabled", lambda: True)
+        prob = _reach_problem(male, SolverOptions(jit=jit))
+        assert prob.compiled and prob.background is None and not calls
+        assert prob.stage_solver("ik") == "lib:ik" and not calls
+    assert sorted(p.name for p in (tmp_path / "nlp").glob("*.so")) == libs   # the same keys
