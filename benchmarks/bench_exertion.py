@@ -44,9 +44,10 @@ def cases(preds: dict[str, PosturePredictor]) -> list[tuple[str, PosturePredicto
     """``(name, predictor, (site, target, direction), keywords)`` of the six test cases."""
     table = PlanarRegion.rectangle("table", [0.6, 0.3, 0.9], [0, 0, 1], [1, 0, 0], (0.6, 0.6), mu=0.5)
     push = ("r_palm", Target([0.62, -0.25, 1.1], z_axis=[1, 0, 0]), [1, 0, 0])
-    out = [("male push free", preds["male"], push, {"stance": Stance(mu=0.2), "start_N": 100, "max_calls": 5}),
-           ("male push table", preds["male"], push, {"stance": Stance(mu=0.2), "start_N": 100, "max_calls": 5,
-                                                     "supports": [SupportContact("l_palm", table)]})]
+    slippery = {"stance": Stance(mu=0.2), "start_N": 100, "max_calls": 5}
+    braced = {**slippery, "supports": [SupportContact("l_palm", table)]}
+    out = [("male push free", preds["male"], push, slippery),
+           ("male push table", preds["male"], push, braced)]
     panel = PlanarRegion.rectangle("panel", [0.60, 0.25, 1.00], [-1, 0, 0], [0, 1, 0], (0.4, 0.4), mu=0.5)
     for sex in ("male", "female"):
         m = preds[sex].model
@@ -61,7 +62,8 @@ def cases(preds: dict[str, PosturePredictor]) -> list[tuple[str, PosturePredicto
 
 @dataclass
 class Trace:
-    """The solves of one search: per solve (force [N], cold result, cold CPU [s], warm result, warm CPU [s])."""
+    """The solves of one search: per solve (force [N], cold result, cold CPU [s], warm result,
+    warm CPU [s]), and the last feasible result."""
 
     rows: list[tuple[float, PostureResult, float, PostureResult | None, float]] = field(default_factory=list)
     best: PostureResult | None = None
@@ -97,7 +99,8 @@ def report(name: str, trace: Trace, cap) -> dict[str, float]:
         if w is not None:
             s = w.stages[0]
             kinds["sqp"] += s.wall_time_s
-            line += f" | warm SQP {s.return_status} it={s.iterations} {1e3 * s.wall_time_s:.0f} ms (resolve {1e3 * tw:.0f} ms)"
+            line += (f" | warm SQP {s.return_status} it={s.iterations} {1e3 * s.wall_time_s:.0f} ms"
+                     f" (resolve {1e3 * tw:.0f} ms)")
             if w.feasible and w.backend == "sqp" and r.feasible:
                 line += f", d lambda {w.lambda_overall / r.lambda_overall - 1:+.1e}"
         print(line)
@@ -121,7 +124,8 @@ def main() -> None:
     print(f"cold solves CPU {cold:.2f} s: first {total['first']:.2f}, later feasible {total['feasible']:.2f} "
           f"({100 * total['feasible'] / cold:.0f} %: the most warm re-solves could replace), infeasible "
           f"{total['infeasible']:.2f}; the warm re-solves tried {total['warm']:.2f} s (their SQP attempts "
-          f"{total['sqp']:.2f} s wall, the rest IPOPT's stage 3 from the last posture); load average {os.getloadavg()}")
+          f"{total['sqp']:.2f} s wall, the rest IPOPT's stage 3 from the last posture); "
+          f"load average {os.getloadavg()}")
 
 
 if __name__ == "__main__":
