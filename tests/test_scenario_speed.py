@@ -111,6 +111,35 @@ def test_ctrl_c_in_the_parent_ends_the_workers() -> None:
     assert not [p for p in mp.active_children() if p.is_alive()]
 
 
+_INTERRUPT_AT_FORK = {"on": False}
+
+
+def _interrupt_in_parent_after_fork() -> None:
+    """An at-fork callback (as logging's): a Ctrl-C landing while it runs cannot raise there."""
+    if _INTERRUPT_AT_FORK["on"]:
+        _INTERRUPT_AT_FORK["on"] = False
+        os.kill(os.getpid(), __import__("signal").SIGINT)
+        sum(range(1000))   # byte codes: Python runs the SIGINT handler inside this callback
+
+
+def test_ctrl_c_while_the_workers_start_is_not_lost() -> None:
+    """A SIGINT handled inside an at-fork callback of the parent still ends the map (it was an
+    unraisable KeyboardInterrupt and the parent waited 30 s for its workers)."""
+    import multiprocessing as mp
+    import time
+
+    os.register_at_fork(after_in_parent=_interrupt_in_parent_after_fork)
+    _INTERRUPT_AT_FORK["on"] = True
+    t = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            map_grouped(_sleep_then_pid, [30.0, 30.0], ["a", "b"], workers=2)
+    finally:
+        _INTERRUPT_AT_FORK["on"] = False
+    assert time.perf_counter() - t < 10.0
+    assert not [p for p in mp.active_children() if p.is_alive()]
+
+
 def test_default_starts_option_is_checked() -> None:
     from dhm_posture.environment.selection import SelectionError, SelectionOptions
 

@@ -14,14 +14,18 @@ Without ``fork`` (not Linux/macOS) or with one worker the jobs run in the callin
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing as mp
 import os
 import signal
 import queue as _queue
+import threading
 import traceback
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from typing import Any, TypeVar
+
+from dhm_posture.interrupts import sigint
 
 __all__ = ["BUILD_COST", "assign", "default_workers", "map_grouped"]
 
@@ -91,6 +95,29 @@ def _detach_from_terminal_signals() -> None:
         pass
 
 
+@contextlib.contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """Context: a Ctrl-C is held while the workers are forked and raised when they all run.
+
+    Python runs a SIGINT handler at the next byte code of the main thread, which may be an at-fork
+    callback (:mod:`logging`'s); a KeyboardInterrupt raised there cannot propagate and was lost,
+    the parent then waiting for its workers to end. Here the handler only records the signal; the
+    previous handler is called for it afterwards (outside the main thread, or with SIGINT ignored,
+    nothing changes).
+    """
+    old = signal.getsignal(signal.SIGINT)
+    if old in (signal.SIG_IGN, None) or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    with sigint(lambda signum, frame: held.append(signum)):
+        yield
+    if held:
+        if not callable(old):   # SIG_DFL
+            raise KeyboardInterrupt
+        old(signal.SIGINT, None)   # Python's default handler raises KeyboardInterrupt
+
+
 def _worker(jobs: list[tuple[int, Any]], queue: Any, parent: int) -> None:
     _detach_from_terminal_signals()
     assert _TARGET is not None
@@ -131,17 +158,16 @@ def map_grouped(solve: Callable[[J], R], jobs: Sequence[J], groups: Sequence[Has
         return out
     ctx = mp.get_context("fork")
     queue = ctx.Queue()
-    _TARGET = solve
-    procs = []
-    try:
-        for idx in assign(groups, workers):
-            p = ctx.Process(target=_worker, args=([(i, jobs[i]) for i in idx], queue, os.getpid()), daemon=True)
-            p.start()
-            procs.append(p)
-    finally:
-        _TARGET = None
+    procs: list[Any] = []
     results: dict[int, Any] = {}
     try:
+        _TARGET = solve
+        with _ctrl_c_held():
+            for idx in assign(groups, workers):
+                p = ctx.Process(target=_worker, args=([(i, jobs[i]) for i in idx], queue, os.getpid()), daemon=True)
+                p.start()
+                procs.append(p)
+        _TARGET = None
         while len(results) < n:
             try:
                 i, ok, value = queue.get(timeout=1.0)
@@ -155,6 +181,7 @@ def map_grouped(solve: Callable[[J], R], jobs: Sequence[J], groups: Sequence[Has
             if progress is not None:
                 progress(len(results), n)
     finally:
+        _TARGET = None
         for p in procs:
             if p.is_alive() and len(results) < n:
                 p.terminate()
