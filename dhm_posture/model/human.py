@@ -34,6 +34,8 @@ class HumanModel:
     anthropometry: Anthropometry
     skeleton: Skeleton
     _functions: dict[tuple[str, bool], ManikinFunctions] = field(default_factory=dict, repr=False)
+    #: values derived from the frozen description, computed once (copies are handed out)
+    _derived: dict[Any, Any] = field(default_factory=dict, repr=False)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -91,37 +93,44 @@ class HumanModel:
     @property
     def dof_names(self) -> tuple[str, ...]:
         """DOF names in q order."""
-        return tuple(d.name for d in self.skeleton.dofs)
+        return self._derived_value("dof_names", lambda: tuple(d.name for d in self.skeleton.dofs))
 
     @property
     def segment_names(self) -> tuple[str, ...]:
         """Segment names in canonical order."""
-        return tuple(s.name for s in self.skeleton.segments)
+        return self._derived_value("segment_names", lambda: tuple(s.name for s in self.skeleton.segments))
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names in canonical order."""
-        return tuple(j.name for j in self.skeleton.joints)
+        return self._derived_value("joint_names", lambda: tuple(j.name for j in self.skeleton.joints))
 
     @property
     def site_names(self) -> tuple[str, ...]:
         """Contact-site names (sorted)."""
-        return tuple(s.name for s in self.skeleton.sites)
+        return self._derived_value("site_names", lambda: tuple(s.name for s in self.skeleton.sites))
 
     @property
     def total_mass(self) -> float:
         """Sum of the segment masses [kg] (equals the body mass)."""
-        return float(sum(s.mass for s in self.skeleton.segments))
+        return self._derived_value("total_mass", lambda: float(sum(s.mass for s in self.skeleton.segments)))
 
     @property
     def lower(self) -> np.ndarray:
         """Lower ROM bounds [rad], q order."""
-        return np.array([d.lower for d in self.skeleton.dofs])
+        return self._derived_value("lower", lambda: np.array([d.lower for d in self.skeleton.dofs])).copy()
 
     @property
     def upper(self) -> np.ndarray:
         """Upper ROM bounds [rad], q order."""
-        return np.array([d.upper for d in self.skeleton.dofs])
+        return self._derived_value("upper", lambda: np.array([d.upper for d in self.skeleton.dofs])).copy()
+
+    def _derived_value(self, key: Any, make: Any) -> Any:
+        """``make()``, computed once per ``key`` (the description is frozen)."""
+        value = self._derived.get(key)
+        if value is None:
+            value = self._derived[key] = make()
+        return value
 
     def dof(self, name: str) -> Dof:
         """The DOF called ``name`` (e.g. ``"r_shoulder_flexion"``)."""
@@ -212,6 +221,9 @@ class HumanModel:
         The neutral standing posture has all angles zero, the soles on the plane z = 0, the
         pelvis frame (mid hip joint centres) above the world origin and the manikin facing +x.
         """
+        return self._derived_value(("neutral_root_pose", root), lambda: self._neutral_root_pose(root)).copy()
+
+    def _neutral_root_pose(self, root: str) -> np.ndarray:
         a = self.anthropometry
         T = np.eye(4)
         T[2, 3] = a.dims["ankle_height"] + a.segments["shank"].length + a.segments["thigh"].length

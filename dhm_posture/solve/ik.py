@@ -22,8 +22,11 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> float:
 def _lm_step(J: np.ndarray, grad: np.ndarray, free: np.ndarray, mu: float) -> np.ndarray:
     Jf = J[:, free]
     A = Jf.T @ Jf
+    # A + mu (diag(A) + 1e-9 I), the damping added on the diagonal alone (the same numbers)
+    d = np.einsum("ii->i", A)
+    d += mu * (d + 1e-9)
     step = np.zeros(grad.size)
-    step[free] = np.linalg.solve(A + mu * (np.diag(np.diag(A)) + 1e-9 * np.eye(A.shape[0])), -grad[free])
+    step[free] = np.linalg.solve(A, -grad[free])
     return step
 
 
@@ -48,7 +51,7 @@ def levenberg_marquardt_ik(prob: PostureProblem, x0: np.ndarray, p: np.ndarray, 
     x = np.clip(x0, lb, ub)
     mu = 1e-3
     ev = prob.ik_residual_fast  # buffers are reused: copy what is kept
-    r, J, _ = (v.copy() for v in ev(x, p))
+    r, J, cons = (v.copy() for v in ev(x, p))
     r = r.ravel()
     cost = float(r @ r)
     it = 0
@@ -67,17 +70,17 @@ def levenberg_marquardt_ik(prob: PostureProblem, x0: np.ndarray, p: np.ndarray, 
         else:
             free = np.ones(idx.size, bool)
         xt = x.copy()
-        xt[idx] = np.clip(xi + _lm_step(J, grad, free, mu), lo, hi)
-        rt, Jt, _ = (v.copy() for v in ev(xt, p))
-        rt = rt.ravel()
+        xt[idx] = np.minimum(np.maximum(xi + _lm_step(J, grad, free, mu), lo), hi)   # np.clip's numbers
+        rt_buf, Jt_buf, cons_buf = ev(xt, p)
+        rt = rt_buf.ravel()
         ct = float(rt @ rt)
-        if ct < cost:
-            x, r, J, cost, mu = xt, rt, Jt, ct, max(mu / 3, 1e-9)
+        if ct < cost:   # kept: copied out of the reused buffers
+            x, r, J, cons, cost, mu = xt, rt.copy(), Jt_buf.copy(), cons_buf.copy(), ct, max(mu / 3, 1e-9)
         else:
             mu *= 4
             if mu > 1e8:
                 break
-    cons = ev(x, p)[2].ravel()
+    cons = cons.ravel()   # the region and keep-out rows at x, from its evaluation
     n_keep = prob.n_keep_out
     region, keep = cons[: cons.size - n_keep], cons[cons.size - n_keep:]
     if cost > 1e-12 or (region.size and region.max() > 0):
