@@ -16,6 +16,7 @@ this module holds the numeric versions used to report and verify results:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -47,6 +48,10 @@ def sole_corners_local(model: HumanModel, side: str) -> np.ndarray:
 
     The sole is the rectangle from the heel site to the toe site, ``foot_breadth`` wide.
     """
+    return model.derived(("sole_corners_local", side), lambda: _sole_corners_local(model, side)).copy()
+
+
+def _sole_corners_local(model: HumanModel, side: str) -> np.ndarray:
     heel = np.asarray(model.site(f"{side}_heel").position)
     toe = np.asarray(model.site(f"{side}_toe").position)
     half = 0.5 * model.anthropometry.dims["foot_breadth"]
@@ -121,16 +126,26 @@ class ContactPatch:
     mu: float
 
 
-def _generators(patch: ContactPatch, n_facets: int = 8) -> np.ndarray:
-    n = patch.normal / np.linalg.norm(patch.normal)
+@functools.lru_cache(maxsize=64)
+def _cone_edges(normal: tuple[float, float, float], mu: float, n_facets: int) -> np.ndarray:
+    """Unit edge directions (n_facets x 3) of the friction cone about ``normal`` (read-only, kept:
+    a few normals and coefficients recur)."""
+    n = np.asarray(normal, float)
+    n = n / np.linalg.norm(n)
     t1 = cross(n, [1.0, 0.0, 0.0])
     if np.linalg.norm(t1) < 1e-6:
         t1 = cross(n, [0.0, 1.0, 0.0])
     t1 /= np.linalg.norm(t1)
     t2 = cross(n, t1)
     a = 2 * math.pi * np.arange(n_facets) / n_facets
-    g = n[None, :] + patch.mu * (np.cos(a)[:, None] * t1[None, :] + np.sin(a)[:, None] * t2[None, :])
+    g = n[None, :] + mu * (np.cos(a)[:, None] * t1[None, :] + np.sin(a)[:, None] * t2[None, :])
     g /= np.linalg.norm(g, axis=1, keepdims=True)
+    g.setflags(write=False)
+    return g
+
+
+def _generators(patch: ContactPatch, n_facets: int = 8) -> np.ndarray:
+    g = _cone_edges(tuple(float(v) for v in np.asarray(patch.normal, float).ravel()), float(patch.mu), n_facets)
     verts = np.asarray(patch.vertices, float)
     forces = np.tile(g, (len(verts), 1))                      # (k * n_facets, 3)
     points = np.repeat(verts, n_facets, axis=0)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
@@ -15,7 +15,10 @@ from dhm_posture.model.anthropometry import Anthropometry
 from dhm_posture.model.functions import ManikinFunctions
 from dhm_posture.model.skeleton import Dof, Joint, Segment, Site, Skeleton, build_skeleton
 
-__all__ = ["HumanModel", "Posture"]
+__all__ = ["HumanModel", "Posture", "ZERO_POSTURE_POSES_KEPT"]
+
+#: root poses whose zero-posture site poses a model keeps (:meth:`HumanModel.zero_posture_site_poses`)
+ZERO_POSTURE_POSES_KEPT = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,40 +96,41 @@ class HumanModel:
     @property
     def dof_names(self) -> tuple[str, ...]:
         """DOF names in q order."""
-        return self._derived_value("dof_names", lambda: tuple(d.name for d in self.skeleton.dofs))
+        return self.derived("dof_names", lambda: tuple(d.name for d in self.skeleton.dofs))
 
     @property
     def segment_names(self) -> tuple[str, ...]:
         """Segment names in canonical order."""
-        return self._derived_value("segment_names", lambda: tuple(s.name for s in self.skeleton.segments))
+        return self.derived("segment_names", lambda: tuple(s.name for s in self.skeleton.segments))
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names in canonical order."""
-        return self._derived_value("joint_names", lambda: tuple(j.name for j in self.skeleton.joints))
+        return self.derived("joint_names", lambda: tuple(j.name for j in self.skeleton.joints))
 
     @property
     def site_names(self) -> tuple[str, ...]:
         """Contact-site names (sorted)."""
-        return self._derived_value("site_names", lambda: tuple(s.name for s in self.skeleton.sites))
+        return self.derived("site_names", lambda: tuple(s.name for s in self.skeleton.sites))
 
     @property
     def total_mass(self) -> float:
         """Sum of the segment masses [kg] (equals the body mass)."""
-        return self._derived_value("total_mass", lambda: float(sum(s.mass for s in self.skeleton.segments)))
+        return self.derived("total_mass", lambda: float(sum(s.mass for s in self.skeleton.segments)))
 
     @property
     def lower(self) -> np.ndarray:
         """Lower ROM bounds [rad], q order."""
-        return self._derived_value("lower", lambda: np.array([d.lower for d in self.skeleton.dofs])).copy()
+        return self.derived("lower", lambda: np.array([d.lower for d in self.skeleton.dofs])).copy()
 
     @property
     def upper(self) -> np.ndarray:
         """Upper ROM bounds [rad], q order."""
-        return self._derived_value("upper", lambda: np.array([d.upper for d in self.skeleton.dofs])).copy()
+        return self.derived("upper", lambda: np.array([d.upper for d in self.skeleton.dofs])).copy()
 
-    def _derived_value(self, key: Any, make: Any) -> Any:
-        """``make()``, computed once per ``key`` (the description is frozen)."""
+    def derived(self, key: Any, make: Callable[[], Any]) -> Any:
+        """``make()``, computed on the first call with ``key`` and then kept: for values that follow
+        from the frozen description alone (callers copy a mutable value before changing it)."""
         value = self._derived.get(key)
         if value is None:
             value = self._derived[key] = make()
@@ -221,7 +225,7 @@ class HumanModel:
         The neutral standing posture has all angles zero, the soles on the plane z = 0, the
         pelvis frame (mid hip joint centres) above the world origin and the manikin facing +x.
         """
-        return self._derived_value(("neutral_root_pose", root), lambda: self._neutral_root_pose(root)).copy()
+        return self.derived(("neutral_root_pose", root), lambda: self._neutral_root_pose(root)).copy()
 
     def _neutral_root_pose(self, root: str) -> np.ndarray:
         a = self.anthropometry
@@ -257,6 +261,20 @@ class HumanModel:
         qv, T0 = self._inputs(q, root, T_root)
         Ts = np.asarray(self.functions(root).sites(qv, T0))
         return {n: Ts[:, 4 * i: 4 * i + 4] for i, n in enumerate(self.site_names)}
+
+    def zero_posture_site_poses(self, *, root: str, T_root: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`site_poses` at all angles zero (copies of the poses kept for the last
+        :data:`ZERO_POSTURE_POSES_KEPT` root poses: a stance's floor region follows from them)."""
+        T0 = _check_pose(T_root)
+        key = ("zero_posture_site_poses", root, T0.tobytes())
+        kept = self._derived.get(key)
+        if kept is None:
+            kept = self.site_poses(np.zeros(self.n_dof), root=root, T_root=T0)
+            older = [k for k in list(self._derived) if isinstance(k, tuple) and k[0] == key[0]]
+            for k in older[: max(0, len(older) - ZERO_POSTURE_POSES_KEPT + 1)]:
+                self._derived.pop(k, None)
+            self._derived[key] = kept
+        return {n: T.copy() for n, T in kept.items()}
 
     def center_of_mass(self, q: Sequence[float] | np.ndarray, *, root: str = "pelvis",
                        T_root: np.ndarray | None = None) -> np.ndarray:

@@ -9,6 +9,7 @@ other drivers of the same problems.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -186,14 +187,21 @@ def all_supports(model: HumanModel, stance: Stance, supports: Sequence[SupportCo
         if other in sites:
             raise TaskDefinitionError(f"supports: {other} stands on the floor in a both-feet stance; "
                                       "use Stance(both_feet=False) to put that foot elsewhere")
-        sole_root = model.site_poses(np.zeros(model.n_dof), root=stance.root, T_root=root_pose(model, stance))[other]
+        sole_root = model.zero_posture_site_poses(root=stance.root, T_root=root_pose(model, stance))[other]
         # auto stance: the other foot anywhere in the root foot's step region (and beside it)
         centre = (*stance.position, stance.floor_height) if stance.auto else sole_root[:3, 3]
         size = (2 * stance.step_radius + 0.4,) * 2 if stance.auto else stance.free_foot_region
-        floor = PlanarRegion.rectangle("floor", centre, [0, 0, 1], [math.cos(stance.yaw), math.sin(stance.yaw), 0],
-                                       size, mu=stance.mu)
-        out.insert(0, SupportContact(other, floor, area_contact=True))
+        out.insert(0, _floor_support(other, tuple(float(v) for v in centre), float(stance.yaw),
+                                     tuple(float(v) for v in size), float(stance.mu)))
     return tuple(out)
+
+
+@functools.lru_cache(maxsize=64)
+def _floor_support(site: str, centre: tuple[float, ...], yaw: float, size: tuple[float, ...],
+                   mu: float) -> SupportContact:
+    """The other foot's floor support of a both-feet stance (immutable: one per placement, kept)."""
+    floor = PlanarRegion.rectangle("floor", centre, [0, 0, 1], [math.cos(yaw), math.sin(yaw), 0], size, mu=mu)
+    return SupportContact(site, floor, area_contact=True)
 
 
 # ---------------------------------------------------------------------- parameters
