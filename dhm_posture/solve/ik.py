@@ -94,7 +94,7 @@ def kinematic_errors(prob: PostureProblem, x: np.ndarray, p: np.ndarray, task: T
                      supports: tuple[SupportContact, ...]) -> tuple[float, float]:
     """Largest position [m] and axis [rad] error of the task and support contacts at ``x``."""
     m = prob.model
-    T = np.asarray(prob.site_frames(x, p))
+    T = prob.site_frames_at(x, p)
     names = m.site_names
 
     def pose(name: str) -> tuple[np.ndarray, np.ndarray]:

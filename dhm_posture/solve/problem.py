@@ -414,6 +414,7 @@ class PostureProblem:
                                                                ca.densify(ca.vertcat(_group(terms, "region"), keep))])
         self.ik_residual_fast = FastEvaluator(self.ik_residual)
         self.site_frames = ca.Function("site_frames", [x, p], [s.Tsites])
+        self._numeric["site_frames"] = BufferedFunction(ca.Function("site_frames_dense", [x, p], [ca.densify(s.Tsites)]))
         self.n_x = self.X.size
         self.n_p = self.P.size
 
@@ -537,6 +538,10 @@ class PostureProblem:
     def lambda_overall_at(self, x: np.ndarray, p: np.ndarray) -> float:
         """The overall strength ratio at the full decision vector ``x`` (:attr:`lambda_overall`)."""
         return float(self._numeric["lambda_overall"](x, p)[0][0, 0])
+
+    def site_frames_at(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The world poses of the sites at ``x`` (:attr:`site_frames`, through NumPy buffers)."""
+        return self._numeric["site_frames"](x, p)[0]
 
     def stability_rows_at(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The stability rows and the keep-out rows at ``x`` (:attr:`stability_rows`), as columns."""
