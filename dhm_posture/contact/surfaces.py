@@ -14,6 +14,7 @@ class of its edge count, a plane and a cylinder then sharing one structure.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -121,6 +122,11 @@ class PlanarRegion:
     @property
     def y_axis(self) -> np.ndarray:
         """In-plane axis of v (normal x x_axis)."""
+        return self._y_axis.copy()
+
+    @functools.cached_property
+    def _y_axis(self) -> np.ndarray:
+        # the region is immutable: computed once (results, starts and parameters ask for it often)
         return cross(self.normal, self.x_axis)
 
     @property
@@ -130,6 +136,11 @@ class PlanarRegion:
 
     def halfplanes(self) -> tuple[np.ndarray, np.ndarray]:
         """``(A, b)`` with the region = {(u, v): A @ [u, v] <= b} (rows are outward edge normals)."""
+        A, b = self._halfplanes
+        return A.copy(), b.copy()
+
+    @functools.cached_property
+    def _halfplanes(self) -> tuple[np.ndarray, np.ndarray]:
         p = self.polygon
         e = np.roll(p, -1, axis=0) - p
         nrm = np.column_stack([e[:, 1], -e[:, 0]])
