@@ -84,10 +84,8 @@ class _Solve:
     def supports(self) -> tuple[SupportContact, ...]:
         return self.inputs.supports
 
-    def record(self, s: StageSolution, start: int, ok: bool, lam: float | None = None) -> None:
-        """Add the stage result of ``s``; ``lam``: its lambda_overall if already evaluated (at ``s.x``
-        and ``inputs.p``, e.g. by the report: the same expression's value)."""
-        lam = self.prob.lambda_overall_at(s.x, self.inputs.p) if lam is None else lam
+    def record(self, s: StageSolution, start: int, ok: bool, ev: dict | None = None) -> None:
+        lam = float(ev["lambda_overall"][0, 0]) if ev else self.prob.lambda_overall_at(s.x, self.inputs.p)
         self.stages.append(StageResult(s.stage, start, ok, s.return_status, s.iterations, s.wall_time,
                                        s.objective, s.max_violation, lam))
 
@@ -346,11 +344,9 @@ class PosturePredictor:
         x2, k, stable = stab
         s3 = prob.solve_stage("effort", x2, inp.p, inp.lbx, inp.ubx)
         ok3 = s3.success and s3.max_violation <= CONSTRAINT_TOL
-        if ok3:   # the report at s3 gives the stage's lambda_overall too (one evaluation, not two)
-            ev = prob.evaluate(s3.x, inp.p)
-            run.record(s3, k, ok3, float(ev["lambda_overall"].ravel()[0]))
+        run.record(s3, k, ok3, (ev := prob.evaluate(s3.x, inp.p) if ok3 else None))   # the report at s3.x
+        if ok3:
             return self._accept(run, s3, k, ev)
-        run.record(s3, k, ok3)
         p_relaxed = stage_params(self.model, prob, run.stance, run.task, inp.supports, options, lambda_max=1e3,
                                  keep_out=run.keep_out)
         s3r = prob.solve_stage("effort", x2, p_relaxed, inp.lbx, inp.ubx)
@@ -362,20 +358,17 @@ class PosturePredictor:
             return self._result(run, s3.x, inp.p, "infeasible", diagnosis.effort_friction_verdict(s3.max_violation))
         return self._result(run, s3.x, inp.p, "infeasible", diagnosis.solver_verdict("effort", s3.return_status))
 
-    def _accept(self, run: _Solve, s3: StageSolution, k: int,
-                ev: dict[str, np.ndarray] | None = None) -> PostureResult:
+    def _accept(self, run: _Solve, s3: StageSolution, k: int, ev: dict | None = None) -> PostureResult:
         """The feasible result of stage 3, if its contacts hold it in their wrench cones.
 
-        The stages bound each contact's friction force and torsional moment separately; the
-        contact wrench cone couples them, so a posture using all of a contact's friction can lie
-        just outside. Stage 3 is then solved again with the friction coefficients scaled by
-        :data:`FRICTION_SCALES` in turn (forces with friction to spare, inside the original cones)
-        until the margin is >= 0; if none is (or a re-solve fails), the task is infeasible
-        (``friction``). A posture with a margin >= 0 costs nothing extra. ``ev``: the report at
-        ``s3.x`` if already evaluated.
+        The stages bound each contact's friction force and torsional moment separately; the contact wrench
+        cone couples them, so a posture using all of a contact's friction can lie just outside. Stage 3 is
+        then solved again with the friction coefficients scaled by :data:`FRICTION_SCALES` in turn (forces
+        with friction to spare, inside the original cones) until the margin is >= 0; if none is (or a
+        re-solve fails), the task is infeasible (``friction``). A posture with a margin >= 0 costs nothing.
         """
         prob, inp = run.prob, run.inputs
-        r = self._result(run, s3.x, inp.p, "feasible", Verdict("", ""), ev)
+        r = self._result(run, s3.x, inp.p, "feasible", Verdict("", ""), ev)   # ev: its report, if evaluated
         if r.equilibrium_margin >= 0.0:
             self._last_x[prob.key] = s3.x
             return self._remember(run, r, s3)
