@@ -56,6 +56,7 @@ def levenberg_marquardt_ik(prob: PostureProblem, x0: np.ndarray, p: np.ndarray, 
     cost = float(r @ r)
     it = 0
     lo, hi = lb[idx], ub[idx]
+    lo_in, hi_in = lo + 1e-12, hi - 1e-12   # "at a bound" (the same sums every iteration)
     if max_iter is None:
         max_iter = 80 if active_set else 60
     for it in range(1, max_iter + 1):
@@ -66,7 +67,7 @@ def levenberg_marquardt_ik(prob: PostureProblem, x0: np.ndarray, p: np.ndarray, 
         if active_set:
             # the projected step stalls on variables at a bound that the descent direction
             # pushes outwards; keep those there, solve for the others
-            free = ~(((xi <= lo + 1e-12) & (grad > 0)) | ((xi >= hi - 1e-12) & (grad < 0)))
+            free = ~(((xi <= lo_in) & (grad > 0)) | ((xi >= hi_in) & (grad < 0)))
         else:
             free = np.ones(idx.size, bool)
         xt = x.copy()
