@@ -8,6 +8,7 @@ or on CasADi symbols (SX/MX) when building optimisation problems.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import casadi as ca
@@ -87,6 +88,17 @@ class ManikinFunctions:
         self.n_dof = len(skeleton.dofs)
         self.n_segments = len(seg_names)
         self.n_sites = len(site_names)
+        self._sites_fast: FastEvaluator | None = None
+        self._lock = threading.Lock()
+
+    def sites_at(self, q: np.ndarray, T_root: np.ndarray) -> np.ndarray:
+        """:attr:`sites` at numbers (4 x 4*n_sites): its values through NumPy buffers (~10 us instead of
+        ~50 us of conversions), one call at a time (the viewer solves in threads)."""
+        with self._lock:
+            if self._sites_fast is None:
+                qs, Ts = ca.MX.sym("q", self.n_dof), ca.MX.sym("T_root", 4, 4)
+                self._sites_fast = FastEvaluator(ca.Function("sites_dense", [qs, Ts], [ca.densify(self.sites(qs, Ts))]))
+            return self._sites_fast(q, T_root)[0].copy()
 
     def fast_evaluator(self) -> FastEvaluator:
         """A low-overhead numeric evaluator of :attr:`fk_com_gravity` (see :class:`FastEvaluator`)."""

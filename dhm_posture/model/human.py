@@ -259,7 +259,7 @@ class HumanModel:
                    T_root: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """World pose (4x4) of every contact site for joint angles ``q`` [rad]."""
         qv, T0 = self._inputs(q, root, T_root)
-        Ts = np.asarray(self.functions(root).sites(qv, T0))
+        Ts = self.functions(root).sites_at(qv, T0)
         return {n: Ts[:, 4 * i: 4 * i + 4] for i, n in enumerate(self.site_names)}
 
     def zero_posture_site_poses(self, *, root: str, T_root: np.ndarray) -> dict[str, np.ndarray]:
