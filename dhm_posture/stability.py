@@ -145,7 +145,8 @@ def _cone_edges(normal: tuple[float, float, float], mu: float, n_facets: int) ->
 
 
 def _generators(patch: ContactPatch, n_facets: int = 8) -> np.ndarray:
-    g = _cone_edges(tuple(float(v) for v in np.asarray(patch.normal, float).ravel()), float(patch.mu), n_facets)
+    normal = tuple(float(v) for v in np.asarray(patch.normal, float).ravel())
+    g = _cone_edges(normal, float(patch.mu), n_facets)
     verts = np.asarray(patch.vertices, float)
     forces = np.tile(g, (len(verts), 1))                      # (k * n_facets, 3)
     points = np.repeat(verts, n_facets, axis=0)

@@ -97,7 +97,8 @@ class ManikinFunctions:
         with self._lock:
             if self._sites_fast is None:
                 qs, Ts = ca.MX.sym("q", self.n_dof), ca.MX.sym("T_root", 4, 4)
-                self._sites_fast = FastEvaluator(ca.Function("sites_dense", [qs, Ts], [ca.densify(self.sites(qs, Ts))]))
+                dense = ca.Function("sites_dense", [qs, Ts], [ca.densify(self.sites(qs, Ts))])
+                self._sites_fast = FastEvaluator(dense)
             return self._sites_fast(q, T_root)[0].copy()
 
     def fast_evaluator(self) -> FastEvaluator:

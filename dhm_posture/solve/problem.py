@@ -414,7 +414,8 @@ class PostureProblem:
                                                                ca.densify(ca.vertcat(_group(terms, "region"), keep))])
         self.ik_residual_fast = FastEvaluator(self.ik_residual)
         self.site_frames = ca.Function("site_frames", [x, p], [s.Tsites])
-        self._numeric["site_frames"] = BufferedFunction(ca.Function("site_frames_dense", [x, p], [ca.densify(s.Tsites)]))
+        frames = ca.Function("site_frames_dense", [x, p], [ca.densify(s.Tsites)])
+        self._numeric["site_frames"] = BufferedFunction(frames)
         self.n_x = self.X.size
         self.n_p = self.P.size
 
