@@ -84,8 +84,8 @@ class _Solve:
     def supports(self) -> tuple[SupportContact, ...]:
         return self.inputs.supports
 
-    def record(self, s: StageSolution, start: int, ok: bool) -> None:
-        lam = self.prob.lambda_overall_at(s.x, self.inputs.p)
+    def record(self, s: StageSolution, start: int, ok: bool, ev: dict | None = None) -> None:
+        lam = float(ev["lambda_overall"][0, 0]) if ev else self.prob.lambda_overall_at(s.x, self.inputs.p)
         self.stages.append(StageResult(s.stage, start, ok, s.return_status, s.iterations, s.wall_time,
                                        s.objective, s.max_violation, lam))
 
@@ -344,9 +344,9 @@ class PosturePredictor:
         x2, k, stable = stab
         s3 = prob.solve_stage("effort", x2, inp.p, inp.lbx, inp.ubx)
         ok3 = s3.success and s3.max_violation <= CONSTRAINT_TOL
-        run.record(s3, k, ok3)
+        run.record(s3, k, ok3, (ev := prob.evaluate(s3.x, inp.p) if ok3 else None))   # the report at s3.x
         if ok3:
-            return self._accept(run, s3, k)
+            return self._accept(run, s3, k, ev)
         p_relaxed = stage_params(self.model, prob, run.stance, run.task, inp.supports, options, lambda_max=1e3,
                                  keep_out=run.keep_out)
         s3r = prob.solve_stage("effort", x2, p_relaxed, inp.lbx, inp.ubx)
@@ -358,18 +358,17 @@ class PosturePredictor:
             return self._result(run, s3.x, inp.p, "infeasible", diagnosis.effort_friction_verdict(s3.max_violation))
         return self._result(run, s3.x, inp.p, "infeasible", diagnosis.solver_verdict("effort", s3.return_status))
 
-    def _accept(self, run: _Solve, s3: StageSolution, k: int) -> PostureResult:
+    def _accept(self, run: _Solve, s3: StageSolution, k: int, ev: dict | None = None) -> PostureResult:
         """The feasible result of stage 3, if its contacts hold it in their wrench cones.
 
-        The stages bound each contact's friction force and torsional moment separately; the
-        contact wrench cone couples them, so a posture using all of a contact's friction can lie
-        just outside. Stage 3 is then solved again with the friction coefficients scaled by
-        :data:`FRICTION_SCALES` in turn (forces with friction to spare, inside the original cones)
-        until the margin is >= 0; if none is (or a re-solve fails), the task is infeasible
-        (``friction``). A posture with a margin >= 0 costs nothing extra.
+        The stages bound each contact's friction force and torsional moment separately; the contact wrench
+        cone couples them, so a posture using all of a contact's friction can lie just outside. Stage 3 is
+        then solved again with the friction coefficients scaled by :data:`FRICTION_SCALES` in turn (forces
+        with friction to spare, inside the original cones) until the margin is >= 0; if none is (or a
+        re-solve fails), the task is infeasible (``friction``). A posture with a margin >= 0 costs nothing.
         """
         prob, inp = run.prob, run.inputs
-        r = self._result(run, s3.x, inp.p, "feasible", Verdict("", ""))
+        r = self._result(run, s3.x, inp.p, "feasible", Verdict("", ""), ev)   # ev: its report, if evaluated
         if r.equilibrium_margin >= 0.0:
             self._last_x[prob.key] = s3.x
             return self._remember(run, r, s3)
@@ -517,9 +516,10 @@ class PosturePredictor:
         return task
 
     # ------------------------------------------------------------------ result
-    def _result(self, run: _Solve, x: np.ndarray, p: np.ndarray, status: str, verdict: Verdict) -> PostureResult:
+    def _result(self, run: _Solve, x: np.ndarray, p: np.ndarray, status: str, verdict: Verdict,
+                ev: dict[str, np.ndarray] | None = None) -> PostureResult:
         m, prob, stance, task, options = self.model, run.prob, run.stance, run.task, run.options
-        ev = prob.evaluate(x, p)
+        ev = prob.evaluate(x, p) if ev is None else ev   # the report at (x, p)
         q = x[prob.X["q"]]
         Tseg = ev["T_segments"]
         frames = {n: Tseg[:, 4 * k: 4 * k + 4].tolist() for k, n in enumerate(m.segment_names)}
