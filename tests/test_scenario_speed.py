@@ -100,6 +100,8 @@ def test_ctrl_c_in_the_parent_ends_the_workers() -> None:
 
     pids: list[int] = []
     timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    # Python's own handler even when the suite was started with SIGINT ignored (a background job)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
@@ -107,6 +109,7 @@ def test_ctrl_c_in_the_parent_ends_the_workers() -> None:
                         progress=lambda d, n: pids.append(d))
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, old)
     import multiprocessing as mp
     assert not [p for p in mp.active_children() if p.is_alive()]
 
@@ -126,16 +129,19 @@ def test_ctrl_c_while_the_workers_start_is_not_lost() -> None:
     """A SIGINT handled inside an at-fork callback of the parent still ends the map (it was an
     unraisable KeyboardInterrupt and the parent waited 30 s for its workers)."""
     import multiprocessing as mp
+    import signal
     import time
 
     os.register_at_fork(after_in_parent=_interrupt_in_parent_after_fork)
     _INTERRUPT_AT_FORK["on"] = True
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)   # also when started with SIGINT ignored
     t = time.perf_counter()
     try:
         with pytest.raises(KeyboardInterrupt):
             map_grouped(_sleep_then_pid, [30.0, 30.0], ["a", "b"], workers=2)
     finally:
         _INTERRUPT_AT_FORK["on"] = False
+        signal.signal(signal.SIGINT, old)
     assert time.perf_counter() - t < 10.0
     assert not [p for p in mp.active_children() if p.is_alive()]
 
