@@ -1,0 +1,143 @@
+"""In-process interleaved A/B of IPOPT option sets on bench_solver's cases (issue 16 item 3).
+
+Each configuration is its own :class:`PosturePredictor`, built while ``STAGE_IPOPT`` holds that
+configuration's options (the stage solvers read them when they are built; compiled libraries are
+keyed by the NLP, not by the options, so nothing recompiles). The solves then alternate case by
+case (the order of the configurations rotates from case to case), several rounds, so the VM's
+slow/fast state flips hit every configuration alike. Per configuration: the median of the
+per-case least times, the median and geometric mean of the per-case time ratios against the first
+configuration, IPOPT iterations per case, and the optima against the first configuration
+(status, lambda_overall, final stage-3 objective: the largest relative differences).
+
+A configuration is ``name=JSON``: ``{"stage": {option: value}}`` merged over ``STAGE_IPOPT``
+(stage ``"*"``: every stage), plus the process-wide ``"openblas_threads": n`` (casadi's bundled
+OpenBLAS, set before each of the configuration's solves).
+
+Run: ``DHM_POSTURE_CACHE=... .venv/bin/python benchmarks/ab_ipopt.py --cases b --rounds 5
+base='{}' pivot5='{"*": {"mumps_pivot_order": 5}}'``
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import ctypes
+import json
+import math
+import os
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_solver import cases
+
+from dhm_posture import HumanModel
+from dhm_posture.solve import PosturePredictor, SolverOptions, Weights
+from dhm_posture.solve import problem as problem_module
+from dhm_posture.solve.problem import STAGES
+
+
+def openblas_setter():
+    """``n -> openblas_set_num_threads(n or its starting value)`` of casadi's bundled OpenBLAS."""
+    lib = ctypes.CDLL(str(Path(casadi.__file__).parent / "libcasadi-tp-openblas.so"))
+    start = lib.openblas_get_num_threads()
+    print("casadi's OpenBLAS threads at start:", start)
+    return lambda n: lib.openblas_set_num_threads(int(n or start))
+
+
+@dataclass
+class Config:
+    """One option set: its predictor and what its solves gave."""
+
+    name: str
+    spec: dict
+    pred: PosturePredictor | None = None
+    times: dict = field(default_factory=dict)
+    out: dict = field(default_factory=dict)
+
+
+def build(cfg: Config, model: HumanModel, todo: list, options: SolverOptions) -> None:
+    """The configuration's predictor, its stage solvers built under its options."""
+    saved = copy.deepcopy(problem_module.STAGE_IPOPT)
+    over = {k: v for k, v in cfg.spec.items() if k != "openblas_threads"}
+    try:
+        for stage in STAGES:
+            extra = {**over.get("*", {}), **over.get(stage, {})}
+            problem_module.STAGE_IPOPT[stage] = {**problem_module.STAGE_IPOPT.get(stage, {}), **extra}
+        cfg.pred = PosturePredictor(model)
+        for task, sup in todo[:1]:
+            cfg.pred.predict(task, supports=sup, options=options)   # builds the problem and its solvers
+        for prob in cfg.pred.problems:
+            for stage in STAGES:
+                prob.stage_solver(stage)
+    finally:
+        problem_module.STAGE_IPOPT.clear()
+        problem_module.STAGE_IPOPT.update(saved)
+
+
+def solve(cfg: Config, i: int, task, sup, options: SolverOptions, set_threads) -> None:
+    if set_threads is not None:
+        set_threads(cfg.spec.get("openblas_threads", 0))
+    t = time.perf_counter()
+    r = cfg.pred.predict(task, supports=sup, options=options)
+    dt = time.perf_counter() - t
+    cfg.times[i] = min(cfg.times.get(i, math.inf), dt)
+    effort = [s for s in r.stages if s.stage == "effort"]
+    cfg.out[i] = (str(r.status), r.lambda_overall, effort[-1].objective if effort else float("nan"),
+                  sum(s.iterations for s in r.stages))
+
+
+def rel(a: float, b: float) -> float:
+    if math.isnan(a) and math.isnan(b):
+        return 0.0
+    return abs(a - b) / max(1.0, abs(b))
+
+
+def report(cfgs: list[Config], n: int) -> None:
+    base = cfgs[0]
+    for c in cfgs:
+        ratios = [c.times[i] / base.times[i] for i in range(n)]
+        same_status = sum(c.out[i][0] == base.out[i][0] for i in range(n))
+        dlam = max(rel(c.out[i][1], base.out[i][1]) for i in range(n))
+        dobj = max(rel(c.out[i][2], base.out[i][2]) for i in range(n))
+        iters = statistics.mean(c.out[i][3] for i in range(n))
+        print(f"{c.name:<22} median {1000 * statistics.median(c.times.values()):6.2f} ms  ratio median "
+              f"{statistics.median(ratios):.3f} geomean {math.exp(statistics.mean(map(math.log, ratios))):.3f}  "
+              f"iters {iters:5.1f}  status same {same_status}/{n}  max rel dlambda {dlam:.1e}  dobj {dobj:.1e}",
+              flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("configs", nargs="+", help="name=JSON (the first is the reference)")
+    ap.add_argument("--cases", default="b")
+    ap.add_argument("--n", type=int, default=20)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--jit", choices=("on", "off"), default="on")
+    args = ap.parse_args()
+    set_threads = openblas_setter() if any("openblas_threads" in c for c in args.configs) else None
+    options = SolverOptions(weights=Weights(), jit=args.jit == "on")
+    model = HumanModel.from_percentile("male", 50)
+    print("load", open("/proc/loadavg").read().strip(), flush=True)
+    for kind in args.cases:
+        todo = cases(kind, args.n, seed=1 if kind == "a" else 2)
+        cfgs = [Config(name, json.loads(spec)) for name, spec in (a.split("=", 1) for a in args.configs)]
+        for c in cfgs:
+            build(c, model, todo, options)
+        for k in range(args.rounds):
+            for i, (task, sup) in enumerate(todo):
+                m = (i + k) % len(cfgs)
+                for c in cfgs[m:] + cfgs[:m]:
+                    solve(c, i, task, sup, options, set_threads)
+        print(f"({kind}) {args.n} cases, {args.rounds} rounds, load {os.getloadavg()[0]:.2f}")
+        report(cfgs, len(todo))
+
+
+if __name__ == "__main__":
+    main()
