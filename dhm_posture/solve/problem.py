@@ -425,7 +425,10 @@ class PostureProblem:
         opts: dict[str, Any] = {
             "ipopt": {"print_level": 5 if options.verbose else 0, "max_iter": options.max_iter,
                       "tol": 1e-6, "acceptable_tol": 1e-5, "acceptable_iter": 5,
-                      "mu_strategy": "adaptive", "sb": "yes"},
+                      "mu_strategy": "adaptive", "sb": "yes",
+                      # no residual check / iterative refinement of the KKT solves (MUMPS's are
+                      # accurate here): ~7 % less time on bench_solver (b), optima within 1e-14
+                      "fast_step_computation": "yes"},
             # nothing uses the multipliers of the parameters (CasADi's extra evaluation after the solve)
             "print_time": False, "error_on_fail": False, "calc_lam_p": False,
         }
