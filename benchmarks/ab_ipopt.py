@@ -5,7 +5,8 @@ configuration's options (the stage solvers read them when they are built; compil
 keyed by the NLP, not by the options, so nothing recompiles). The solves then alternate case by
 case (the order of the configurations rotates from case to case), several rounds, so the VM's
 slow/fast state flips hit every configuration alike. Per configuration: the median of the
-per-case least times, the median and geometric mean of the per-case time ratios against the first
+per-case least times, the median and geometric mean of the per-case ratios (wall and process CPU time:
+the CPU time is less hit by the other processes on the machine) of the least times against the first
 configuration, IPOPT iterations per case, and the optima against the first configuration
 (status, lambda_overall, final stage-3 objective: the largest relative differences).
 
@@ -59,6 +60,7 @@ class Config:
     spec: dict
     pred: PosturePredictor | None = None
     times: dict = field(default_factory=dict)
+    cpu: dict = field(default_factory=dict)
     out: dict = field(default_factory=dict)
 
 
@@ -84,10 +86,10 @@ def build(cfg: Config, model: HumanModel, todo: list, options: SolverOptions) ->
 def solve(cfg: Config, i: int, task, sup, options: SolverOptions, set_threads) -> None:
     if set_threads is not None:
         set_threads(cfg.spec.get("openblas_threads", 0))
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     r = cfg.pred.predict(task, supports=sup, options=options)
-    dt = time.perf_counter() - t
-    cfg.times[i] = min(cfg.times.get(i, math.inf), dt)
+    cfg.cpu[i] = min(cfg.cpu.get(i, math.inf), time.process_time() - c)
+    cfg.times[i] = min(cfg.times.get(i, math.inf), time.perf_counter() - t)
     effort = [s for s in r.stages if s.stage == "effort"]
     cfg.out[i] = (str(r.status), r.lambda_overall, effort[-1].objective if effort else float("nan"),
                   sum(s.iterations for s in r.stages))
@@ -103,12 +105,14 @@ def report(cfgs: list[Config], n: int) -> None:
     base = cfgs[0]
     for c in cfgs:
         ratios = [c.times[i] / base.times[i] for i in range(n)]
+        cpu = [c.cpu[i] / base.cpu[i] for i in range(n)]
         same_status = sum(c.out[i][0] == base.out[i][0] for i in range(n))
         dlam = max(rel(c.out[i][1], base.out[i][1]) for i in range(n))
         dobj = max(rel(c.out[i][2], base.out[i][2]) for i in range(n))
         iters = statistics.mean(c.out[i][3] for i in range(n))
         print(f"{c.name:<22} median {1000 * statistics.median(c.times.values()):6.2f} ms  ratio median "
-              f"{statistics.median(ratios):.3f} geomean {math.exp(statistics.mean(map(math.log, ratios))):.3f}  "
+              f"{statistics.median(ratios):.3f} geomean {math.exp(statistics.mean(map(math.log, ratios))):.3f} "
+              f"(CPU time: {statistics.median(cpu):.3f} {math.exp(statistics.mean(map(math.log, cpu))):.3f})  "
               f"iters {iters:5.1f}  status same {same_status}/{n}  max rel dlambda {dlam:.1e}  dobj {dobj:.1e}",
               flush=True)
 
