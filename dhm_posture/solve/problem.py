@@ -80,7 +80,9 @@ __all__ = ["STAGES", "BufferedFunction", "Layout", "PostureProblem", "StageSolut
 #: (b)-(d): benchmarks/RESULTS.md)
 STAGE_IPOPT: dict[str, dict[str, Any]] = {
     "stability": {"tol": 1e-4, "acceptable_tol": 1e-3, "mu_strategy": "monotone", "mu_init": 1e-2},
-    "effort": {"mu_strategy": "monotone", "mu_init": 1e-3},
+    # no second-order corrections in stage 3 (max_soc 0): 1.1 fewer iterations per case, ~3 % less
+    # time on bench_solver (b); the shipped scenarios' optima hold (not so in stage 2 as well)
+    "effort": {"mu_strategy": "monotone", "mu_init": 1e-3, "max_soc": 0},
 }
 
 
