@@ -12,7 +12,8 @@ configuration, IPOPT iterations per case, and the optima against the first confi
 
 A configuration is ``name=JSON``: ``{"stage": {option: value}}`` merged over ``STAGE_IPOPT``
 (stage ``"*"``: every stage), plus the process-wide ``"openblas_threads": n`` (casadi's bundled
-OpenBLAS, set before each of the configuration's solves).
+OpenBLAS) and ``"numpy_threads": n`` (numpy's and scipy's OpenBLAS), set before each of the
+configuration's solves.
 
 Run: ``DHM_POSTURE_CACHE=... .venv/bin/python benchmarks/ab_ipopt.py --cases b --rounds 5
 base='{}' pivot5='{"*": {"mumps_pivot_order": 5}}'``
@@ -34,6 +35,8 @@ from pathlib import Path
 
 import casadi
 import numpy as np
+import scipy
+import scipy.linalg  # noqa: F401  (loads scipy's OpenBLAS)
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_solver import cases
@@ -44,12 +47,30 @@ from dhm_posture.solve import problem as problem_module
 from dhm_posture.solve.problem import STAGES
 
 
-def openblas_setter():
-    """``n -> openblas_set_num_threads(n or its starting value)`` of casadi's bundled OpenBLAS."""
-    lib = ctypes.CDLL(str(Path(casadi.__file__).parent / "libcasadi-tp-openblas.so"))
-    start = lib.openblas_get_num_threads()
-    print("casadi's OpenBLAS threads at start:", start)
-    return lambda n: lib.openblas_set_num_threads(int(n or start))
+#: the process-wide thread settings a configuration may give: casadi's bundled OpenBLAS (MUMPS's
+#: BLAS), numpy's and scipy's OpenBLAS; (library, its set- and get-function) as glob patterns
+THREADS = {
+    "openblas_threads": [(Path(casadi.__file__).parent, "libcasadi-tp-openblas.so", "openblas_%s_num_threads")],
+    "numpy_threads": [(Path(np.__file__).parent.parent / "numpy.libs", "libscipy_openblas64_*.so",
+                       "scipy_openblas_%s_num_threads64_"),
+                      (Path(scipy.__file__).parent.parent / "scipy.libs", "libscipy_openblas-*.so",
+                       "scipy_openblas_%s_num_threads")],
+}
+
+
+def thread_setters() -> dict:
+    """key -> ``n -> set the thread count of its libraries (n or their starting value)``."""
+    out = {}
+    for key, libs in THREADS.items():
+        fns = []
+        for folder, pattern, fn in libs:
+            for path in folder.glob(pattern):
+                lib = ctypes.CDLL(str(path))
+                start = getattr(lib, fn % "get")()
+                print(f"{path.name}: {start} threads at start")
+                fns.append((getattr(lib, fn % "set"), start))
+        out[key] = lambda n, fns=fns: [f(ctypes.c_int(int(n or s))) for f, s in fns]
+    return out
 
 
 @dataclass
@@ -67,7 +88,7 @@ class Config:
 def build(cfg: Config, model: HumanModel, todo: list, options: SolverOptions) -> None:
     """The configuration's predictor, its stage solvers built under its options."""
     saved = copy.deepcopy(problem_module.STAGE_IPOPT)
-    over = {k: v for k, v in cfg.spec.items() if k != "openblas_threads"}
+    over = {k: v for k, v in cfg.spec.items() if k not in THREADS}
     try:
         for stage in STAGES:
             extra = {**over.get("*", {}), **over.get(stage, {})}
@@ -83,9 +104,9 @@ def build(cfg: Config, model: HumanModel, todo: list, options: SolverOptions) ->
         problem_module.STAGE_IPOPT.update(saved)
 
 
-def solve(cfg: Config, i: int, task, sup, options: SolverOptions, set_threads) -> None:
-    if set_threads is not None:
-        set_threads(cfg.spec.get("openblas_threads", 0))
+def solve(cfg: Config, i: int, task, sup, options: SolverOptions, setters: dict) -> None:
+    for key, set_threads in setters.items():
+        set_threads(cfg.spec.get(key, 0))
     t, c = time.perf_counter(), time.process_time()
     r = cfg.pred.predict(task, supports=sup, options=options)
     cfg.cpu[i] = min(cfg.cpu.get(i, math.inf), time.process_time() - c)
@@ -125,7 +146,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--jit", choices=("on", "off"), default="on")
     args = ap.parse_args()
-    set_threads = openblas_setter() if any("openblas_threads" in c for c in args.configs) else None
+    setters = thread_setters() if any(k in c for c in args.configs for k in THREADS) else {}
     options = SolverOptions(weights=Weights(), jit=args.jit == "on")
     model = HumanModel.from_percentile("male", 50)
     print("load", open("/proc/loadavg").read().strip(), flush=True)
@@ -138,7 +159,7 @@ def main() -> None:
             for i, (task, sup) in enumerate(todo):
                 m = (i + k) % len(cfgs)
                 for c in cfgs[m:] + cfgs[:m]:
-                    solve(c, i, task, sup, options, set_threads)
+                    solve(c, i, task, sup, options, setters)
         print(f"({kind}) {args.n} cases, {args.rounds} rounds, load {os.getloadavg()[0]:.2f}")
         report(cfgs, len(todo))
 
