@@ -72,12 +72,18 @@ from dhm_posture.solve.terms import (
 
 __all__ = ["STAGES", "BufferedFunction", "Layout", "PostureProblem", "StageSolution", "build_layouts", "structure_key"]
 
-#: per-stage IPOPT options on top of the common ones. Tried and not kept (issue 16 item 3):
-#: MUMPS without its scalings (mumps_permuting_scaling/mumps_scaling 0: ~5 % less time on
-#: bench_solver (b), but another key posture of the two-hand insert cycle: OCRA 3.69 instead of
-#: 3.55, tests/test_simulate.py); bound_push/bound_frac 1e-6 and first_hessian_perturbation 1-3
-#: (12.5 + 21.6 -> 11.1 + 18.5 iterations on (b), but other optima in the shipped scenarios
-#: (b)-(d): benchmarks/RESULTS.md)
+#: per-stage IPOPT options on top of the common ones. Tried and not kept (issue 16 item 3; time
+#: ratios on bench_solver (b) compiled, interleaved in one process: benchmarks/ab_ipopt.py):
+#: MUMPS without its scalings (mumps_permuting_scaling/mumps_scaling 0) in every stage (0.96-0.97,
+#: but another key posture of the two-hand insert cycle: OCRA 3.69 instead of 3.55,
+#: tests/test_simulate.py), in stage 3 only (optima hold, 0.98 = an A/A pair's noise); either
+#: scaling alone or other values (1.04-1.24); mumps_pivot_order 0/5/6 (1.06-1.07; 2-4 = the
+#: default's); mumps_mem_percent 5-200, mumps_pivtol, max_refinement_steps, linear_system_scaling
+#: slack-based, OpenBLAS threads 1 (casadi's, numpy's, scipy's): 0.99-1.01; nlp_scaling_method
+#: none (1.08-1.10); neg_curv_test_tol 1e-12/1e-11 (1.4); path changes that move the shipped
+#: scenarios' optima: first_hessian_perturbation 1 (0.98, (d) 9 %), perturb_inc_fact 4 (0.94-0.97,
+#: (b) statuses), perturb_inc_fact_first 10 (0.92-0.98, (d) 9 %), max_soc 0 in stage 2 as well
+#: ((b) statuses); bound_push/bound_frac 1e-6 (session 7: other optima in (b)-(d))
 STAGE_IPOPT: dict[str, dict[str, Any]] = {
     "stability": {"tol": 1e-4, "acceptable_tol": 1e-3, "mu_strategy": "monotone", "mu_init": 1e-2},
     # no second-order corrections in stage 3 (max_soc 0): 1.1 fewer iterations per case, ~3 % less
