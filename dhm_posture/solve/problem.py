@@ -46,6 +46,7 @@ from dhm_posture.model.human import HumanModel
 from dhm_posture.solve.compiled import (BackgroundBuild, background_enabled, compiled_or_none, nlp_function,
                                         start_background_compile)
 from dhm_posture.solve.layout import Layout
+from dhm_posture.solve.numeric import BufferedFunction, NumericFunctions
 from dhm_posture.solve.sqp import SqpOptions, SqpSolver
 from dhm_posture.solve.task import SolverOptions, Stance, SupportContact, Task
 from dhm_posture.solve.terms import (
@@ -176,25 +177,6 @@ class StageSolution:
     qp_hessian: Any = None
 
 
-class BufferedFunction:
-    """A CasADi Function of dense inputs and outputs evaluated into NumPy buffers
-    (:class:`~dhm_posture.model.functions.FastEvaluator`: ~50 us instead of ~250 us of conversions
-    per call of the report functions), one call at a time (a lock: the viewer solves in threads);
-    returns copies of the outputs, shaped as the Function's."""
-
-    def __init__(self, function: ca.Function) -> None:
-        self._fast = FastEvaluator(function)
-        self._lock = threading.Lock()
-
-    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
-        return self.call_with_stats(*args)[0]
-
-    def call_with_stats(self, *args: np.ndarray) -> tuple[list[np.ndarray], dict[str, Any]]:
-        """The outputs and the Function's statistics of this call (an ``nlpsol``'s status, iterations)."""
-        with self._lock:
-            return [o.copy() for o in self._fast(*args)], self._fast.stats()
-
-
 def _stack(terms: list[Term], stage: str) -> tuple[ca.SX, ca.SX, np.ndarray, np.ndarray]:
     """A stage's objective and constraint rows ``lb <= g <= ub`` from the terms."""
     f = sum((t.objective[stage] for t in terms if stage in t.objective), ca.SX(0))
@@ -248,6 +230,8 @@ class PostureProblem:
         terms, s, outs = self._terms(stance, x, p)
         self._build_stages(terms, x, p, options)
         self._build_report(terms, s, x, p, outs)
+        if self.compiled or self.background is not None:   # compiled stage solvers: the numeric functions too
+            self.numeric.start(options.jit)
 
     # ------------------------------------------------------------------ terms
     def _terms(self, stance: Stance, x: ca.SX, p: ca.SX) -> tuple[list[Term], Symbols, dict[str, ca.SX]]:
@@ -405,17 +389,17 @@ class PostureProblem:
         # small functions for the pipeline's checks between stages (cheaper than the full report)
         self.lambda_overall = ca.Function("lambda_overall", [x, p], [outs["lambda_overall"]])
         self.stability_rows = ca.Function("stability_rows", [x, p], [ca.densify(outs["stab_in"]), ca.densify(keep)])
-        self._numeric = {f.name(): BufferedFunction(f) for f in (self.report, self.lambda_overall, self.stability_rows)}
         res_terms = [r for t in terms for r in t.residuals]
         res = ca.vertcat(*res_terms) if res_terms else ca.SX(0, 1)
         self.ik_index = ik_idx = np.flatnonzero(self.free["ik"])
         xr = ca.vertcat(*[x[int(i)] for i in ik_idx])
         self.ik_residual = ca.Function("ik_residual", [x, p], [ca.densify(res), ca.densify(ca.jacobian(res, xr)),
                                                                ca.densify(ca.vertcat(_group(terms, "region"), keep))])
-        self.ik_residual_fast = FastEvaluator(self.ik_residual)
         self.site_frames = ca.Function("site_frames", [x, p], [s.Tsites])
         frames = ca.Function("site_frames_dense", [x, p], [ca.densify(s.Tsites)])
-        self._numeric["site_frames"] = BufferedFunction(frames)
+        #: the numeric functions through NumPy buffers (compiled with ``options.jit``: :meth:`_start_compiled`)
+        self.numeric = NumericFunctions({f.name(): f for f in (self.report, self.lambda_overall, self.stability_rows,
+                                                                frames, self.ik_residual)})
         self.n_x = self.X.size
         self.n_p = self.P.size
 
@@ -455,6 +439,7 @@ class PostureProblem:
         gradients, Jacobian and Hessian then: 0.05-1.5 s; the solves call this too)."""
         if self.background is not None:
             self._poll_background()
+        self.numeric.poll()
         solver = self._solvers.get(stage)
         if solver is None:
             with self._solver_lock:   # the viewer solves in threads: one build per stage
@@ -533,18 +518,23 @@ class PostureProblem:
 
     def evaluate(self, x: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
         """All reported quantities at ``x`` (numeric)."""
-        vals = self._numeric["report"](x, p)
+        vals = self.numeric["report"](x, p)
         return dict(zip(self.report_names, vals, strict=True))
 
     def lambda_overall_at(self, x: np.ndarray, p: np.ndarray) -> float:
         """The overall strength ratio at the full decision vector ``x`` (:attr:`lambda_overall`)."""
-        return float(self._numeric["lambda_overall"](x, p)[0][0, 0])
+        return float(self.numeric["lambda_overall"](x, p)[0][0, 0])
+
+    @property
+    def ik_residual_fast(self) -> FastEvaluator:
+        """:attr:`ik_residual` through reused NumPy buffers (compiled with ``options.jit``): copy what is kept."""
+        return self.numeric.ik_residual
 
     def site_frames_at(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The world poses of the sites at ``x`` (:attr:`site_frames`, through NumPy buffers)."""
-        return self._numeric["site_frames"](x, p)[0]
+        return self.numeric["site_frames_dense"](x, p)[0]
 
     def stability_rows_at(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The stability rows and the keep-out rows at ``x`` (:attr:`stability_rows`), as columns."""
-        stab, keep = self._numeric["stability_rows"](x, p)
+        stab, keep = self.numeric["stability_rows"](x, p)
         return stab, keep
