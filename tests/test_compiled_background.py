@@ -19,6 +19,7 @@ import pytest
 import dhm_posture.solve.problem as problem_module
 from dhm_posture.solve import PosturePredictor, SolverOptions, Target, Task
 from dhm_posture.solve.compiled import BackgroundBuild, background_enabled, find_compiler, start_background_compile
+from dhm_posture.solve.numeric import NumericFunctions
 
 needs_cc = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 
@@ -239,6 +240,8 @@ def test_cached_libraries_are_loaded_without_a_symbolic_nlpsol(male, tmp_path: P
     monkeypatch.setattr(compiled, "_build", lambda todo, cmd, folder, **kw: [lib.touch() for lib, _ in todo.values()])
     loaded: list[str] = []
     monkeypatch.setattr(compiled, "load_nlpsol", lambda name, lib, options: loaded.append(name) or f"lib:{name}")
+    # the numeric functions' library is not an nlpsol's (tests/test_numeric_compiled.py)
+    monkeypatch.setattr(NumericFunctions, "start", lambda self, jit: None)
     prob = _reach_problem(male, SolverOptions(jit=True))           # fills the cache with the stand-ins
     assert prob.compiled and sorted(loaded) == sorted(problem_module.STAGES)
     libs = sorted(p.name for p in (tmp_path / "nlp").glob("*.so"))
