@@ -11,7 +11,7 @@ import pytest
 from dhm_posture.solve import SolverOptions, Stance, Target, Task, inputs
 from dhm_posture.solve.compiled import find_compiler
 from dhm_posture.solve.ik import levenberg_marquardt_ik
-from dhm_posture.solve.numeric import NUMERIC_FUNCTIONS, NumericFunctions, numeric_functions
+from dhm_posture.solve.numeric import COMPILE_AFTER, NUMERIC_FUNCTIONS, NumericFunctions, numeric_functions
 from dhm_posture.solve.problem import PostureProblem
 
 
@@ -76,3 +76,16 @@ def test_compiled_numeric_functions_give_the_same_numbers(male, tmp_path: Path,
     again = NumericFunctions(uncompiled.uncompiled)
     again.start(True)   # loaded from the cache
     assert again.compiled and len(list((tmp_path / "nlp").glob("numeric_*.so"))) == 1
+
+
+def test_the_library_is_requested_after_some_stage_solves(male, monkeypatch: pytest.MonkeyPatch) -> None:
+    prob, _ = _problem(male)
+    started: list[object] = []
+    monkeypatch.setattr(NumericFunctions, "start", lambda self, jit: started.append(jit))
+    prob.numeric.request("auto")
+    for _ in range(COMPILE_AFTER - 1):
+        prob.numeric.poll()
+    assert not started
+    prob.numeric.poll()
+    prob.numeric.poll()
+    assert started == ["auto"]

@@ -4,14 +4,17 @@ between stages and the stage-1 Levenberg-Marquardt residuals, evaluated through 
 With ``options.jit`` they are evaluated from one compiled library (:class:`~dhm_posture.solve.compiled.FunctionSet`,
 cached as the stage libraries are), as the stage solvers are: CasADi's virtual machine takes
 ~40 us per call of the residuals and of the report, the compiled C ~4 us (the same operations in
-the same order: the same numbers). ``jit=True`` compiles the library now if it is not cached
-(~5 s), ``"auto"`` in a background process, the virtual machine evaluating them until it exists.
+the same order: the same numbers). The library is started once the problem has solved
+:data:`COMPILE_AFTER` stages (its key costs ~40-60 ms, which a problem solved a few times would not
+earn back): ``jit=True`` then loads it (compiled then if it is not cached, ~5 s), ``"auto"``
+compiles it in a background process, the virtual machine evaluating them until it exists.
 """
 
 from __future__ import annotations
 
 import threading
 import warnings
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import casadi as ca
@@ -21,7 +24,7 @@ from dhm_posture.model.functions import FastEvaluator
 from dhm_posture.solve.compiled import (CompileError, FunctionBuild, FunctionSet, background_enabled,
                                         compile_functions, start_background_functions)
 
-__all__ = ["NUMERIC_FUNCTIONS", "BufferedFunction", "NumericFunctions", "numeric_functions"]
+__all__ = ["COMPILE_AFTER", "NUMERIC_FUNCTIONS", "BufferedFunction", "NumericFunctions", "numeric_functions"]
 
 #: the functions of a problem's numeric library (each ``x, p -> outputs``)
 NUMERIC_FUNCTIONS = ("report", "lambda_overall", "stability_rows", "site_frames_dense", "ik_residual")
@@ -29,6 +32,8 @@ NUMERIC_FUNCTIONS = ("report", "lambda_overall", "stability_rows", "site_frames_
 NUMERIC_VERSION = "1"
 #: the name of the numeric libraries in the cache (before their key)
 NUMERIC_LIBRARY = "numeric"
+#: the stage solves of a problem after which its numeric library is started (:meth:`NumericFunctions.request`)
+COMPILE_AFTER = 20
 
 
 class BufferedFunction:
@@ -76,6 +81,8 @@ class NumericFunctions:
         self.uncompiled = dict(functions)
         self.compiled = False
         self._build: FunctionBuild | None = None
+        self._jit: bool | str | None = None   # requested, not started yet
+        self._solves = 0
         self._use(self.uncompiled)
 
     def _use(self, functions: dict[str, ca.Function]) -> None:
@@ -101,23 +108,20 @@ class NumericFunctions:
         return FunctionSet(name=NUMERIC_LIBRARY, key=bundle, builder=f"{__name__}:numeric_functions",
                            version=NUMERIC_VERSION, names=NUMERIC_FUNCTIONS)
 
-    def start(self, jit: bool | str) -> None:
-        """``jit=True``: load the compiled library (compiled now if it is not cached); ``"auto"``:
-        compile it in the background (:meth:`poll` loads it); a failure leaves them uncompiled."""
-        try:
-            if jit is True:
-                fs = self.function_set()
-                self._use(compile_functions(fs, numeric_functions(fs.key)))
-                self.compiled = True
-            elif jit == "auto" and background_enabled():
-                self._build = start_background_functions(self.function_set())
-                self.poll()
-        except (CompileError, OSError, RuntimeError) as exc:
-            warnings.warn(f"options.jit: compiled numeric functions unavailable ({exc}); using CasADi's evaluator",
-                          RuntimeWarning, stacklevel=3)
+    def request(self, jit: bool | str) -> None:
+        """Use the compiled library with ``jit`` (``True`` or ``"auto"``, as the stage solvers) once the
+        problem has solved :data:`COMPILE_AFTER` stages (:meth:`poll` counts them): a library's key
+        costs ~40-60 ms to compute, its functions save ~0.5 ms per solve."""
+        self._jit = jit
 
     def poll(self) -> None:
-        """Use the library compiled in the background once it exists."""
+        """Count a stage solve; start the library after :data:`COMPILE_AFTER` of them (:meth:`request`),
+        and use the one compiled in the background once it exists."""
+        if self._jit is not None:
+            self._solves += 1
+            if self._solves >= COMPILE_AFTER:
+                jit, self._jit = self._jit, None
+                self.start(jit)
         build = self._build
         if build is None or not build.ready():
             return
@@ -127,3 +131,39 @@ class NumericFunctions:
             self.compiled = True
         except RuntimeError as exc:   # the library does not load: stay uncompiled
             warnings.warn(f"compiled numeric functions not loaded ({exc})", RuntimeWarning, stacklevel=2)
+
+    def start(self, jit: bool | str) -> None:
+        """``jit=True``: load the compiled library now (compiled now if it is not cached); ``"auto"``:
+        compile it in the background (:meth:`poll` loads it); a failure leaves them uncompiled."""
+        try:
+            if jit is True:
+                fs = self.function_set()
+                self._use(compile_functions(fs, _Built(fs.key)))
+                self.compiled = True
+            elif jit == "auto" and background_enabled():
+                self._build = start_background_functions(self.function_set())
+        except (CompileError, OSError, RuntimeError) as exc:
+            warnings.warn(f"options.jit: compiled numeric functions unavailable ({exc}); using CasADi's evaluator",
+                          RuntimeWarning, stacklevel=3)
+
+
+class _Built(Mapping[str, ca.Function]):
+    """:func:`numeric_functions` of a bundle, built on first use (a cached library needs none)."""
+
+    def __init__(self, bundle: ca.Function) -> None:
+        self._bundle = bundle
+        self._functions: dict[str, ca.Function] | None = None
+
+    def _all(self) -> dict[str, ca.Function]:
+        if self._functions is None:
+            self._functions = numeric_functions(self._bundle)
+        return self._functions
+
+    def __getitem__(self, name: str) -> ca.Function:
+        return self._all()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(NUMERIC_FUNCTIONS)
+
+    def __len__(self) -> int:
+        return len(NUMERIC_FUNCTIONS)

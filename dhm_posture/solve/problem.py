@@ -231,7 +231,7 @@ class PostureProblem:
         self._build_stages(terms, x, p, options)
         self._build_report(terms, s, x, p, outs)
         if self.compiled or self.background is not None:   # compiled stage solvers: the numeric functions too
-            self.numeric.start(options.jit)
+            self.numeric.request(options.jit)
 
     # ------------------------------------------------------------------ terms
     def _terms(self, stance: Stance, x: ca.SX, p: ca.SX) -> tuple[list[Term], Symbols, dict[str, ca.SX]]:
@@ -439,7 +439,6 @@ class PostureProblem:
         gradients, Jacobian and Hessian then: 0.05-1.5 s; the solves call this too)."""
         if self.background is not None:
             self._poll_background()
-        self.numeric.poll()
         solver = self._solvers.get(stage)
         if solver is None:
             with self._solver_lock:   # the viewer solves in threads: one build per stage
@@ -469,6 +468,7 @@ class PostureProblem:
                     ubx: np.ndarray) -> StageSolution:
         """Solve one stage from ``x0``; never raises for a solver failure."""
         solver = self.stage_solver(stage)
+        self.numeric.poll()
         lbg, ubg = self._g_bounds[stage]
         x0c = np.clip(x0, lbx, ubx)
         fr = self.free[stage]
