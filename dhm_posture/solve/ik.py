@@ -23,7 +23,7 @@ def _lm_step(J: np.ndarray, grad: np.ndarray, free: np.ndarray, mu: float) -> np
     Jf = J[:, free]
     A = Jf.T @ Jf
     # A + mu (diag(A) + 1e-9 I), the damping added on the diagonal alone (the same numbers)
-    d = np.einsum("ii->i", A)
+    d = A.reshape(-1)[:: A.shape[0] + 1]   # a view of the diagonal (A is a fresh C-ordered array)
     d += mu * (d + 1e-9)
     step = np.zeros(grad.size)
     step[free] = np.linalg.solve(A, -grad[free])

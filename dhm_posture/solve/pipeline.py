@@ -521,27 +521,27 @@ class PosturePredictor:
         m, prob, stance, task, options = self.model, run.prob, run.stance, run.task, run.options
         ev = prob.evaluate(x, p) if ev is None else ev   # the report at (x, p)
         q = x[prob.X["q"]]
-        Tseg = ev["T_segments"]
-        frames = {n: Tseg[:, 4 * k: 4 * k + 4].tolist() for k, n in enumerate(m.segment_names)}
+        rows = ev["T_segments"].tolist()   # Python floats once; each segment's 4 x 4 block sliced from them
+        frames = {n: [row[4 * k: 4 * k + 4] for row in rows] for k, n in enumerate(m.segment_names)}
         contacts, patches = contact_results(m, prob, x, ev, run.supports)
         bal = balance(m, stance, ev)
         eq = equilibrium(m, stance, task, ev, contacts, patches, bal)
         ep, ea = task_errors(m, task, ev)
-        tau = ev["tau"].ravel()
-        lam = ev["lambda_dof"].ravel()
-        lamj = ev["lambda_joint"].ravel()
+        tau = ev["tau"].ravel().tolist()
+        lam = ev["lambda_dof"].ravel().tolist()
+        lamj = ev["lambda_joint"].ravel().tolist()
         a = m.anthropometry
         return PostureResult(
             status=status, reason=verdict.reason, reason_code=verdict.code,  # type: ignore[arg-type]
-            joint_angles={n: float(v) for n, v in zip(m.dof_names, q, strict=True)},
+            joint_angles=dict(zip(m.dof_names, q.tolist(), strict=True)),
             segment_frames=frames, root=stance.root, contacts=contacts, at_limit=dofs_at_limit(m, q),
             ground_reaction_force=bal.force.tolist(), ground_reaction_free_moment=bal.free_moment,
             zmp=bal.zmp.tolist(), com=ev["com"].ravel().tolist(), base_of_support=bal.base_of_support.tolist(),
             fsr=bal.fsr.tolist(), fsr_margin_m=bal.fsr_margin, equilibrium_margin=eq.margin,
             equilibrium_residual=eq.residual,
-            torques={n: float(v) for n, v in zip(m.dof_names, tau, strict=True)},
-            lambda_dof={n: float(v) for n, v in zip(m.dof_names, lam, strict=True)},
-            lambda_joint={n: float(v) for n, v in zip(m.joint_names, lamj, strict=True)},
+            torques=dict(zip(m.dof_names, tau, strict=True)),
+            lambda_dof=dict(zip(m.dof_names, lam, strict=True)),
+            lambda_joint=dict(zip(m.joint_names, lamj, strict=True)),
             lambda_overall=float(ev["lambda_overall"].ravel()[0]),
             task_position_error_m=ep, task_angle_error_deg=ea, stages=run.stages,
             solve_time_s=time.perf_counter() - run.t_start, backend=options.backend, force_model=options.force_model,

@@ -282,7 +282,7 @@ class PostureProblem:
         self._solver_lock = threading.Lock()
         self._options = options
         #: per stage: the IPOPT solver last called and its buffered evaluator (:meth:`_call_solver`)
-        self._buffered: dict[str, tuple[ca.Function, BufferedFunction]] = {}
+        self._buffered: dict[str, tuple[ca.Function, BufferedFunction, list[str], list[str]]] = {}
         #: the symbolic NLP of each stage (x, p, f, g), for inspection and other solvers
         self.nlps: dict[str, dict[str, ca.SX]] = {}
         self._g_fun: dict[str, ca.Function] = {}
@@ -503,10 +503,11 @@ class PostureProblem:
             return solver(**args), solver.stats()
         cached = self._buffered.get(stage)
         if cached is None or cached[0] is not solver:   # a new solver: compiled, or replaced
-            cached = self._buffered[stage] = (solver, BufferedFunction(solver))
+            cached = self._buffered[stage] = (solver, BufferedFunction(solver), solver.name_in(), solver.name_out())
+        _, buffered, names_in, names_out = cached
         args = {**args, "lam_x0": np.zeros(args["x0"].size), "lam_g0": np.zeros(args["lbg"].size)}
-        outs, stats = cached[1].call_with_stats(*(args[name] for name in solver.name_in()))
-        return dict(zip(solver.name_out(), outs, strict=True)), stats
+        outs, stats = buffered.call_with_stats(*(args[name] for name in names_in))
+        return dict(zip(names_out, outs, strict=True)), stats
 
     def nlp_constraints(self, stage: str, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """``stage``'s constraint rows at the full decision vector ``x`` and parameters ``p``."""
