@@ -360,14 +360,20 @@ def initial_point(model: HumanModel, prob: PostureProblem, stance: Stance, suppo
 
 
 def preset_postures(model: HumanModel, stance: Stance) -> list[np.ndarray]:
-    """The default starting postures of ``stance`` [rad], clipped to the ranges of motion."""
+    """The default starting postures of ``stance`` [rad], clipped to the ranges of motion (new arrays;
+    the model keeps their values: they follow from :data:`STARTS` and its ranges alone)."""
+    kept = model.derived(("preset_postures", stance.seated), lambda: _preset_postures(model, stance.seated))
+    return [q.copy() for q in kept]
+
+
+def _preset_postures(model: HumanModel, seated: bool) -> tuple[np.ndarray, ...]:
     out = []
-    for preset in (seated_presets() if stance.seated else STARTS):
+    for preset in (seated_presets() if seated else STARTS):
         q = np.zeros(model.n_dof)
         for name, deg in preset.items():
             q[model.dof_index(name)] = math.radians(deg)
         out.append(np.clip(q, model.lower, model.upper))
-    return out
+    return tuple(out)
 
 
 def starting_postures(model: HumanModel, stance: Stance, options: SolverOptions, *,
