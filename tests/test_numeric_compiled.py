@@ -89,3 +89,23 @@ def test_the_library_is_requested_after_some_stage_solves(male, monkeypatch: pyt
     prob.numeric.poll()
     prob.numeric.poll()
     assert started == ["auto"]
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+def test_background_library_from_the_builder(male, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``jit="auto"``: the library is compiled in another process from the bundle alone, then used."""
+    monkeypatch.setenv("DHM_POSTURE_CACHE", str(tmp_path))
+    monkeypatch.setenv("DHM_POSTURE_JIT", "auto")
+    prob, inp = _problem(male)
+    nf = NumericFunctions(prob.numeric.uncompiled)
+    nf.start("auto")
+    build = nf.build
+    assert build is not None and build.process is not None and not nf.compiled
+    assert build.wait(120.0) and build.process.wait(30) == 0
+    nf.poll()
+    assert nf.compiled
+    for x, p in _points(prob, inp, np.random.default_rng(5)):
+        for a, b in zip(prob.numeric.ik_residual(x, p), nf.ik_residual(x, p), strict=True):
+            assert _same(a, b)
+        for a, b in zip(prob.numeric["report"](x, p), nf["report"](x, p), strict=True):
+            assert _same(a, b)

@@ -91,6 +91,11 @@ class NumericFunctions:
                           if name != "ik_residual"}
         self.ik_residual = FastEvaluator(functions["ik_residual"])
 
+    @property
+    def build(self) -> FunctionBuild | None:
+        """The library being compiled in the background (None: none)."""
+        return self._build
+
     def __getitem__(self, name: str) -> BufferedFunction:
         """The buffered evaluator of function ``name`` (not ``"ik_residual"``: :attr:`ik_residual`)."""
         return self._buffered[name]
