@@ -135,7 +135,8 @@ class FastEvaluator:
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         """Copy ``args`` (column-major) into the input buffers, evaluate, return the output views."""
         for dst, src in zip(self._in, args, strict=True):
-            dst[:] = np.ravel(src, order="F")
+            # a vector is copied as it is (np.ravel's wrapper costs ~1 us a call); matrices column-major
+            dst[:] = src if getattr(src, "ndim", 0) == 1 else np.ravel(src, order="F")
         self._eval()
         return self.outputs
 
