@@ -32,8 +32,10 @@ NUMERIC_FUNCTIONS = ("report", "lambda_overall", "stability_rows", "site_frames_
 NUMERIC_VERSION = "1"
 #: the name of the numeric libraries in the cache (before their key)
 NUMERIC_LIBRARY = "numeric"
-#: the stage solves of a problem after which its numeric library is started (:meth:`NumericFunctions.request`)
-COMPILE_AFTER = 20
+#: the stage solves of a problem after which its numeric library is started (:meth:`NumericFunctions.request`):
+#: starting it costs 40-60 ms (its key), which ~0.5 ms saved per solve repays in ~120 more; no structure
+#: of the six shipped scenarios is solved this often (at most 28 stage solves), bench_solver's (b) one is
+COMPILE_AFTER = 50
 
 
 class BufferedFunction:
