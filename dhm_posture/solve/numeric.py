@@ -85,6 +85,7 @@ class NumericFunctions:
         self._build: FunctionBuild | None = None
         self._jit: bool | str | None = None   # requested, not started yet
         self._solves = 0
+        self._lock = threading.Lock()
         self._use(self.uncompiled)
 
     def _use(self, functions: dict[str, ca.Function]) -> None:
@@ -125,9 +126,12 @@ class NumericFunctions:
         """Count a stage solve; start the library after :data:`COMPILE_AFTER` of them (:meth:`request`),
         and use the one compiled in the background once it exists."""
         if self._jit is not None:
-            self._solves += 1
-            if self._solves >= COMPILE_AFTER:
-                jit, self._jit = self._jit, None
+            with self._lock:   # the viewer solves in threads: one start
+                self._solves += 1
+                jit = self._jit if self._solves >= COMPILE_AFTER else None
+                if jit is not None:
+                    self._jit = None
+            if jit is not None:
                 self.start(jit)
         build = self._build
         if build is None or not build.ready():
