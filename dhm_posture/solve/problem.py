@@ -397,7 +397,7 @@ class PostureProblem:
                                                                ca.densify(ca.vertcat(_group(terms, "region"), keep))])
         self.site_frames = ca.Function("site_frames", [x, p], [s.Tsites])
         frames = ca.Function("site_frames_dense", [x, p], [ca.densify(s.Tsites)])
-        #: the numeric functions through NumPy buffers (compiled with ``options.jit``: :meth:`_start_compiled`)
+        #: the numeric functions through NumPy buffers (compiled with ``options.jit``: ``NumericFunctions.request``)
         self.numeric = NumericFunctions({f.name(): f for f in (self.report, self.lambda_overall, self.stability_rows,
                                                                 frames, self.ik_residual)})
         self.n_x = self.X.size
