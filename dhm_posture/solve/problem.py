@@ -71,7 +71,7 @@ from dhm_posture.solve.terms import (
     task_term,
 )
 
-__all__ = ["STAGES", "BufferedFunction", "Layout", "PostureProblem", "StageSolution", "build_layouts", "structure_key"]
+__all__ = ["STAGES", "Layout", "PostureProblem", "StageSolution", "build_layouts", "structure_key"]
 
 #: per-stage IPOPT options on top of the common ones. Tried and not kept (issue 16 item 3; time
 #: ratios on bench_solver (b) compiled, interleaved in one process: benchmarks/ab_ipopt.py):
